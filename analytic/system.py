@@ -1,0 +1,130 @@
+"""Linear 6-DOF system matrices: the result object and Eq. 11 built from the parameters.
+
+DOF order everywhere is Eq. 11's ``[y1, y2, theta_1, theta_2, theta_m, theta_b]``.
+
+The mesh deflection of Eq. 9 is ``delta = J . x`` with ``J = [1, -1, R_b1, -R_b2, 0, 0]``, so
+``K = k_t J J^T + (bearing and shaft springs)`` and ``C = c_t J J^T + (dampers)``.  A
+manufacturing error ``e(t)`` enters as the generalised force ``F(t) = -(k_t e + c_t e') J``.
+This is Eq. 11's right-hand side with ERRATA #1 applied (row 4 carries ``+R_b2``, not ``+R_b1``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .params import GearParams
+
+__all__ = ["DOFS", "LinearSystem", "eq11_system", "error_force"]
+
+DOFS: tuple[str, ...] = ("y1", "y2", "theta_1", "theta_2", "theta_m", "theta_b")
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class LinearSystem:
+    """Mass, damping and stiffness of the linear gear-pair model with its mesh direction.
+
+    Attributes
+    ----------
+    dofs : tuple of str
+        DOF names, Eq. 11 order.
+    M : ndarray, shape (6, 6)
+        Mass matrix [kg, kg m^2].
+    C : ndarray, shape (6, 6)
+        Damping matrix [N s/m, N m s/rad, ...].
+    K : ndarray, shape (6, 6)
+        Stiffness matrix [N/m, N m/rad, ...].
+    J : ndarray, shape (6,)
+        Mesh direction: mesh deflection ``delta = J @ x`` [m per DOF unit].
+    k_t : float
+        Mesh stiffness that multiplies the error [N/m].
+    c_t : float
+        Mesh damping that multiplies the error rate [N s/m].
+    """
+
+    dofs: tuple[str, ...]
+    M: NDArray[np.float64]
+    C: NDArray[np.float64]
+    K: NDArray[np.float64]
+    J: NDArray[np.float64]
+    k_t: float
+    c_t: float
+
+    def __post_init__(self) -> None:
+        for name in ("M", "C", "K", "J"):
+            arr = np.array(getattr(self, name), dtype=float)
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+
+    @property
+    def n(self) -> int:
+        """Number of DOFs."""
+        return len(self.dofs)
+
+    def error_force(self, e_m: NDArray | float, edot_m_s: NDArray | float) -> NDArray:
+        """Generalised force ``-(k_t e + c_t e') J`` [N or N m], shape ``(..., n)``.
+
+        Parameters
+        ----------
+        e_m : array_like
+            Error [m].
+        edot_m_s : array_like
+            Error rate [m/s].
+        """
+        scalar = self.k_t * np.asarray(e_m, float) + self.c_t * np.asarray(edot_m_s, float)
+        return -scalar[..., None] * self.J
+
+    def rigid_mode(self) -> NDArray[np.float64]:
+        """Unit (Euclidean) null vector shared by K and C: the free rotation of the train."""
+        _, s, vt = np.linalg.svd(self.K)
+        v = vt[-1]
+        if s[-1] > 1e-9 * s[0]:
+            raise ValueError("K is not singular: the model has no rigid-body mode")
+        return v / np.linalg.norm(v) * np.sign(v[np.argmax(np.abs(v))])
+
+    def to_json(self) -> dict:
+        """Plain JSON-able mapping: ``dofs, M, C, K, J`` (SI)."""
+        return {
+            "dofs": list(self.dofs),
+            "M": self.M.tolist(),
+            "C": self.C.tolist(),
+            "K": self.K.tolist(),
+            "J": self.J.tolist(),
+        }
+
+
+def mesh_direction(p: GearParams) -> NDArray[np.float64]:
+    """``J = [1, -1, R_b1, -R_b2, 0, 0]`` (Eq. 9)."""
+    return np.array([1.0, -1.0, p.R_b1, -p.R_b2, 0.0, 0.0])
+
+
+def _assemble(mesh: float, y1: float, y2: float, shaft_in: float, shaft_out: float,
+              J: NDArray) -> NDArray:
+    """Matrix of Eq. 11's stiffness/damping pattern for one set of coefficients."""
+    A = mesh * np.outer(J, J)
+    A[0, 0] += y1
+    A[1, 1] += y2
+    # input shaft between theta_m (4) and theta_1 (2); output shaft between theta_2 (3), theta_b (5)
+    for (i, j), k in (((4, 2), shaft_in), ((3, 5), shaft_out)):
+        A[i, i] += k
+        A[j, j] += k
+        A[i, j] -= k
+        A[j, i] -= k
+    return A
+
+
+def eq11_system(p: GearParams) -> LinearSystem:
+    """Eq. 11 written out from the parameters: the independent check of the MJCF model."""
+    J = mesh_direction(p)
+    M = np.diag([p.m1, p.m2, p.I1, p.I2, p.I_m, p.I_b])
+    K = _assemble(p.k_t, p.k_y1, p.k_y2, p.k_p, p.k_g, J)
+    C = _assemble(p.c_t, p.c_y1, p.c_y2, p.c_p, p.c_g, J)
+    return LinearSystem(DOFS, M, C, K, J, p.k_t, p.c_t)
+
+
+def error_force(p: GearParams, e_m: float, edot_m_s: float) -> NDArray[np.float64]:
+    """Right-hand side of Eq. 11 (ERRATA #1 applied: row 4 is ``+R_b2 (k_t e + c_t e')``)."""
+    f = p.k_t * e_m + p.c_t * edot_m_s
+    return np.array([-f, f, -p.R_b1 * f, p.R_b2 * f, 0.0, 0.0])

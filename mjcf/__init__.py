@@ -1,0 +1,1 @@
+"""MJCF models bundled with gearmj (installed as the package ``gearmj._mjcf``)."""

@@ -1,0 +1,1 @@
+"""Report generator comparing the analytic method with the MuJoCo Monte Carlo ensemble."""
