@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from .params import GearParams
 
-__all__ = ["DOFS", "LinearSystem", "eq11_system", "error_force"]
+__all__ = ["DOFS", "LinearSystem", "eq11_system", "eq11_batch", "error_force"]
 
 DOFS: tuple[str, ...] = ("y1", "y2", "theta_1", "theta_2", "theta_m", "theta_b")
 
@@ -97,31 +97,52 @@ class LinearSystem:
 
 def mesh_direction(p: GearParams) -> NDArray[np.float64]:
     """``J = [1, -1, R_b1, -R_b2, 0, 0]`` (Eq. 9)."""
-    return np.array([1.0, -1.0, p.R_b1, -p.R_b2, 0.0, 0.0])
+    return eq11_batch({n: np.array([v]) for n, v in p.as_dict().items()})[3][0]
 
 
-def _assemble(mesh: float, y1: float, y2: float, shaft_in: float, shaft_out: float,
-              J: NDArray) -> NDArray:
-    """Matrix of Eq. 11's stiffness/damping pattern for one set of coefficients."""
-    A = mesh * np.outer(J, J)
-    A[0, 0] += y1
-    A[1, 1] += y2
+def _assemble(mesh: NDArray, y1: NDArray, y2: NDArray, shaft_in: NDArray,
+              shaft_out: NDArray, J: NDArray) -> NDArray:
+    """Stack (B, 6, 6) of Eq. 11's stiffness/damping pattern for arrays of coefficients."""
+    A = mesh[:, None, None] * J[:, :, None] * J[:, None, :]
+    A[:, 0, 0] += y1
+    A[:, 1, 1] += y2
     # input shaft between theta_m (4) and theta_1 (2); output shaft between theta_2 (3), theta_b (5)
     for (i, j), k in (((4, 2), shaft_in), ((3, 5), shaft_out)):
-        A[i, i] += k
-        A[j, j] += k
-        A[i, j] -= k
-        A[j, i] -= k
+        A[:, i, i] += k
+        A[:, j, j] += k
+        A[:, i, j] -= k
+        A[:, j, i] -= k
     return A
+
+
+def eq11_batch(v: dict[str, NDArray]) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """Eq. 11 for arrays of parameter values (the vectorised sweep path).
+
+    Parameters
+    ----------
+    v : dict of str to ndarray, each shape (B,)
+        Parameter arrays named as in :class:`GearParams` (SI).
+
+    Returns
+    -------
+    M, C, K : ndarray, shape (B, 6, 6)
+    J : ndarray, shape (B, 6)
+    """
+    B = len(v["m1"])
+    J = np.zeros((B, 6))
+    J[:, 0], J[:, 1], J[:, 2], J[:, 3] = 1.0, -1.0, v["R_b1"], -v["R_b2"]
+    M = np.zeros((B, 6, 6))
+    for i, name in enumerate(("m1", "m2", "I1", "I2", "I_m", "I_b")):
+        M[:, i, i] = v[name]
+    K = _assemble(v["k_t"], v["k_y1"], v["k_y2"], v["k_p"], v["k_g"], J)
+    C = _assemble(v["c_t"], v["c_y1"], v["c_y2"], v["c_p"], v["c_g"], J)
+    return M, C, K, J
 
 
 def eq11_system(p: GearParams) -> LinearSystem:
     """Eq. 11 written out from the parameters: the independent check of the MJCF model."""
-    J = mesh_direction(p)
-    M = np.diag([p.m1, p.m2, p.I1, p.I2, p.I_m, p.I_b])
-    K = _assemble(p.k_t, p.k_y1, p.k_y2, p.k_p, p.k_g, J)
-    C = _assemble(p.c_t, p.c_y1, p.c_y2, p.c_p, p.c_g, J)
-    return LinearSystem(DOFS, M, C, K, J, p.k_t, p.c_t)
+    M, C, K, J = eq11_batch({n: np.array([v], float) for n, v in p.as_dict().items()})
+    return LinearSystem(DOFS, M[0], C[0], K[0], J[0], p.k_t, p.c_t)
 
 
 def error_force(p: GearParams, e_m: float, edot_m_s: float) -> NDArray[np.float64]:

@@ -1,0 +1,184 @@
+"""Frequency response of every DOF to the manufacturing error (Eqs. 12-15), and Eq. 1.
+
+The error ``E(w)`` enters as the force ``F = -(k_t + i w c_t) J E`` (Eq. 12, ERRATA #1 and #2),
+so the displacement FRF is
+
+    H(w) = -(K - w^2 M + i w C)^{-1} J (k_t + i w c_t).
+
+``K`` is singular (rigid-body mode) but ``F`` is orthogonal to that mode, so ``H`` is finite
+for every ``w >= 0``.  It is evaluated on the mass-orthogonal complement of the rigid mode,
+where the dynamic stiffness is invertible even at ``w = 0``.
+
+The same reduction gives a pole-residue form ``H(s) = D + sum_j g_j / (s - lambda_j)``,
+which :mod:`analytic.meansquare` integrates in closed form.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import InputError
+from .system import LinearSystem
+
+__all__ = [
+    "Quantity", "FrequencyResponse", "frequency_response", "receptance",
+    "PoleResidue", "pole_residue", "reduce_batch",
+]
+
+
+class Quantity(enum.Enum):
+    """Which response an FRF or mean square refers to."""
+
+    DISPLACEMENT = "displacement"  #: m or rad per m of error
+    VELOCITY = "velocity"          #: (m/s or rad/s) per m of error
+    ACCELERATION = "acceleration"  #: (m/s^2 or rad/s^2) per m of error
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class FrequencyResponse:
+    """FRFs of all DOFs to the error.
+
+    Attributes
+    ----------
+    omega_rad_s : ndarray, shape (nw,)
+        Frequencies [rad/s].
+    dofs : tuple of str
+        DOF names (Eq. 11 order).
+    H : ndarray of complex, shape (nw, ndof)
+        Displacement per unit error [m/m or rad/m].
+    """
+
+    omega_rad_s: NDArray[np.float64]
+    dofs: tuple[str, ...]
+    H: NDArray[np.complex128]
+
+    @property
+    def f_hz(self) -> NDArray[np.float64]:
+        """Frequencies [Hz]."""
+        return self.omega_rad_s / (2 * np.pi)
+
+    def of(self, quantity: Quantity = Quantity.DISPLACEMENT) -> NDArray[np.complex128]:
+        """FRF of displacement, velocity (``i w H``) or acceleration (``-w^2 H``)."""
+        iw = 1j * self.omega_rad_s[:, None]
+        power = {Quantity.DISPLACEMENT: 0, Quantity.VELOCITY: 1, Quantity.ACCELERATION: 2}
+        return self.H * iw ** power[quantity]
+
+    def dof(self, name: str, quantity: Quantity = Quantity.DISPLACEMENT) -> NDArray:
+        """FRF column of one DOF by name."""
+        return self.of(quantity)[:, self.dofs.index(name)]
+
+
+def reduce_batch(M: NDArray, C: NDArray, K: NDArray) -> tuple[NDArray, NDArray]:
+    """Rigid vectors and M-orthogonal complements for stacks of systems.
+
+    Parameters
+    ----------
+    M, C, K : ndarray, shape (B, n, n)
+        System matrices (SI).
+
+    Returns
+    -------
+    phi0 : ndarray, shape (B, n)
+        Null vector of each K (Euclidean unit norm).
+    T : ndarray, shape (B, n, n - 1)
+        Orthonormal basis of ``{x : phi0^T M x = 0}``.
+    """
+    _, s, vt = np.linalg.svd(K)
+    if np.any(s[:, -1] > 1e-9 * s[:, 0]):
+        raise InputError("the stiffness matrix has no rigid-body null vector")
+    phi0 = vt[:, -1, :]
+    row = np.einsum("bij,bj->bi", M, phi0)[:, None, :]
+    _, _, vt2 = np.linalg.svd(row)
+    T = np.swapaxes(vt2[:, 1:, :], 1, 2)
+    return phi0, T
+
+
+def frequency_response(system: LinearSystem, omega_rad_s: ArrayLike) -> FrequencyResponse:
+    """Displacement FRFs of all DOFs to the error at ``omega_rad_s`` [rad/s] (Eq. 13)."""
+    w = np.atleast_1d(np.asarray(omega_rad_s, float))
+    if np.any(~np.isfinite(w)):
+        raise InputError("frequencies must be finite")
+    _, T = reduce_batch(system.M[None], system.C[None], system.K[None])
+    T = T[0]
+    Mr, Cr, Kr = (T.T @ A @ T for A in (system.M, system.C, system.K))
+    fr = T.T @ (-system.J)
+    Z = Kr[None] - w[:, None, None] ** 2 * Mr[None] + 1j * w[:, None, None] * Cr[None]
+    rhs = (system.k_t + 1j * w * system.c_t)[:, None] * fr[None, :]
+    q = np.linalg.solve(Z, rhs[..., None])[..., 0]
+    return FrequencyResponse(w, system.dofs, q @ T.T)
+
+
+def receptance(system: LinearSystem, omega_rad_s: ArrayLike) -> NDArray[np.complex128]:
+    """Full input-output FRF matrix of Eq. 1, ``(K - w^2 M + i w C)^{-1}``, shape (nw, n, n).
+
+    Entry ``[k, i, j]`` is the displacement of DOF ``i`` per unit force on DOF ``j`` at
+    ``omega[k]`` [m/N, rad/(N m), ...].  It is infinite at ``w = 0`` (rigid-body mode), so
+    ``w > 0`` is required.
+    """
+    w = np.atleast_1d(np.asarray(omega_rad_s, float))
+    if np.any(w <= 0) or np.any(~np.isfinite(w)):
+        raise InputError("the receptance matrix needs finite omega > 0 (rigid-body mode)")
+    Z = system.K[None] - w[:, None, None] ** 2 * system.M[None] + 1j * w[:, None, None] * system.C[None]
+    return np.linalg.inv(Z)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class PoleResidue:
+    """``H(s) = D + sum_j g_j / (s - lambda_j)`` for a stack of systems and all DOFs.
+
+    Attributes
+    ----------
+    poles : ndarray of complex, shape (B, m)
+        Eigenvalues of the reduced state matrix [rad/s].
+    residues : ndarray of complex, shape (B, ndof, m)
+        Residues ``g_j`` of the error-to-output FRF.
+    direct : ndarray, shape (B, ndof)
+        Feed-through ``D`` (zero for displacement).
+    condition : ndarray, shape (B,)
+        Condition number of the eigenvector matrix (large near a defective system).
+    """
+
+    poles: NDArray[np.complex128]
+    residues: NDArray[np.complex128]
+    direct: NDArray[np.float64]
+    condition: NDArray[np.float64]
+
+
+def pole_residue(M: NDArray, C: NDArray, K: NDArray, J: NDArray, k_t: NDArray,
+                 c_t: NDArray, *, quantity: Quantity = Quantity.DISPLACEMENT) -> PoleResidue:
+    """Pole-residue form of the error FRFs for stacks ``M, C, K (B,n,n)``, ``J (B,n)``.
+
+    ``k_t`` and ``c_t`` have shape (B,).  Only displacement and velocity have a proper
+    (finite at infinity) FRF; acceleration is refused here.
+    """
+    if quantity is Quantity.ACCELERATION:
+        raise InputError("the pole-residue form covers displacement and velocity only")
+    _, T = reduce_batch(M, C, K)
+    Tt = np.swapaxes(T, 1, 2)
+    Mr, Cr, Kr = (Tt @ A @ T for A in (M, C, K))
+    m = Mr.shape[-1]
+    B = M.shape[0]
+    Minv_K = np.linalg.solve(Mr, Kr)
+    Minv_C = np.linalg.solve(Mr, Cr)
+    A = np.zeros((B, 2 * m, 2 * m))
+    A[:, :m, m:] = np.eye(m)
+    A[:, m:, :m] = -Minv_K
+    A[:, m:, m:] = -Minv_C
+    bvec = np.zeros((B, 2 * m))
+    bvec[:, m:] = np.linalg.solve(Mr, np.einsum("bij,bj->bi", Tt, -J)[..., None])[..., 0]
+    cout = np.zeros((B, M.shape[1], 2 * m))
+    if quantity is Quantity.DISPLACEMENT:
+        cout[:, :, :m] = T
+    else:
+        cout[:, :, m:] = T
+    lam, V = np.linalg.eig(A)
+    cond = np.linalg.cond(V)
+    right = np.linalg.solve(V, bvec[..., None].astype(complex))[..., 0]
+    r = (cout @ V) * right[:, None, :]
+    g = r * (k_t[:, None] + c_t[:, None] * lam)[:, None, :]
+    direct = c_t[:, None] * np.einsum("boj,bj->bo", cout, bvec)
+    return PoleResidue(lam, g, direct, cond)

@@ -1,0 +1,193 @@
+"""Mean square, RMS and response PSD of every DOF under an error spectrum (Eqs. 16-17).
+
+With the pole-residue form ``H(s) = D + sum_j g_j / (s - lambda_j)`` of :mod:`analytic.frf`,
+
+    |H(i w)|^2 = |D|^2 + 2 Re sum_j beta_j / (i w - lambda_j),
+    beta_j = g_j sum_l conj(g_l) / (-(lambda_j + conj(lambda_l))) + conj(D) g_j,
+
+an exact identity (partial fractions of ``H(s) H(-s)``).  For a PSD that is linear in ``w``
+on each segment ``[a, b]``, ``S = c0 + c1 w``, every term integrates in closed form:
+
+    integral_a^b (c0 + c1 w) / (i w - lambda) dw = -i [c1 (b - a) + (c0 + c1 p) log((b-p)/(a-p))],
+    p = -i lambda  (Im p > 0 for a stable pole, so the log never crosses its branch cut).
+
+So band-limited white and tabulated spectra are integrated exactly (Eq. 17), and the unbounded
+white case (Eq. 16) is ``2 pi S0 Re sum_j beta_j``.  Any other spectrum (a callable) uses
+composite Gauss-Legendre quadrature with nodes clustered around every resonance, and reports
+its own error estimate (difference between two orders).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import InputError
+from .frf import PoleResidue, Quantity, frequency_response, pole_residue
+from .spectra import ErrorSpectrum, PiecewiseLinearSpectrum
+from .system import LinearSystem
+
+__all__ = ["MeanSquareResult", "mean_square", "mean_square_unbounded_white", "response_psd",
+           "mean_square_batch"]
+
+#: eigenvector conditioning above which the closed form is not trusted (near-defective)
+MAX_CONDITION = 1e8
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class MeanSquareResult:
+    """Mean-square response of every DOF to one error spectrum.
+
+    Attributes
+    ----------
+    dofs : tuple of str
+        DOF names (Eq. 11 order).
+    mean_square : ndarray, shape (ndof,)
+        ``E[x_i^2]`` [m^2 or rad^2; per s^2 for velocity].
+    quantity : Quantity
+        Displacement or velocity.
+    method : str
+        ``"closed-form"`` or ``"quadrature"``.
+    error_bound : float
+        Relative error estimate of the method (round-off level for the closed form).
+    """
+
+    dofs: tuple[str, ...]
+    mean_square: NDArray[np.float64]
+    quantity: Quantity
+    method: str
+    error_bound: float
+
+    @property
+    def rms(self) -> NDArray[np.float64]:
+        """Root mean square of every DOF (same unit as the DOF)."""
+        return np.sqrt(self.mean_square)
+
+    def as_maps(self) -> dict[str, dict[str, float]]:
+        """``{"mean_square": {dof: value}, "rms": {dof: value}}`` (SI)."""
+        return {"mean_square": dict(zip(self.dofs, map(float, self.mean_square))),
+                "rms": dict(zip(self.dofs, map(float, self.rms)))}
+
+
+def _beta(pr: PoleResidue) -> NDArray[np.complex128]:
+    lam, g, D = pr.poles, pr.residues, pr.direct
+    W = -1.0 / (lam[:, :, None] + np.conj(lam)[:, None, :])
+    alpha = g * np.einsum("bjl,bol->boj", W, np.conj(g))
+    return alpha + D[..., None] * g
+
+
+def _closed_form(pr: PoleResidue, spectrum: PiecewiseLinearSpectrum) -> NDArray[np.float64]:
+    """Exact ``2 integral_{w0}^{wn} |H|^2 S dw`` for stacks; shape (B, ndof)."""
+    w, s = spectrum.omega_rad_s, spectrum.s_m2_per_rad_s
+    a, b = w[:-1], w[1:]
+    c1 = (s[1:] - s[:-1]) / (b - a)
+    c0 = s[:-1] - c1 * a
+    beta = _beta(pr)
+    p = -1j * pr.poles  # (B, m)
+    L = np.log1p((b - a)[None, None, :] / (a[None, None, :] - p[..., None]))
+    integral = -1j * (c1 * (b - a) + (c0 + c1 * p[..., None]) * L).sum(axis=-1)  # (B, m)
+    flat = float(np.sum(0.5 * (s[1:] + s[:-1]) * (b - a)))
+    half = pr.direct ** 2 * flat + 2.0 * np.real(np.einsum("boj,bj->bo", beta, integral))
+    return 2.0 * half
+
+
+def mean_square_batch(M: NDArray, C: NDArray, K: NDArray, J: NDArray, k_t: NDArray,
+                      c_t: NDArray, spectrum: PiecewiseLinearSpectrum, *,
+                      quantity: Quantity = Quantity.DISPLACEMENT) -> tuple[NDArray, NDArray]:
+    """Closed-form mean squares for a stack of systems (the vectorised sweep kernel).
+
+    Returns
+    -------
+    mean_square : ndarray, shape (B, ndof)
+    condition : ndarray, shape (B,)
+        Eigenvector conditioning; entries above ``MAX_CONDITION`` should be recomputed by
+        quadrature (:func:`mean_square` does this automatically).
+    """
+    pr = pole_residue(M, C, K, J, k_t, c_t, quantity=quantity)
+    return _closed_form(pr, spectrum), pr.condition
+
+
+def _breakpoints(system: LinearSystem, lo: float, hi: float,
+                 extra: ArrayLike = ()) -> NDArray[np.float64]:
+    """Quadrature interval ends: band edges, spectrum nodes and a ladder around each mode."""
+    pr = pole_residue(system.M[None], system.C[None], system.K[None], system.J[None],
+                      np.array([system.k_t]), np.array([system.c_t]))
+    pts = [lo, hi, *np.asarray(extra, float)]
+    for lam in pr.poles[0]:
+        wd, gamma = abs(lam.imag), max(abs(lam.real), 1e-12)
+        for k in (0.0, 0.25, 0.5, 1, 2, 4, 8, 16, 32, 64):
+            pts += [wd - k * gamma, wd + k * gamma]
+    pts = np.unique(np.clip(np.asarray(pts), lo, hi))
+    return pts
+
+
+def _gauss(system: LinearSystem, spectrum: ErrorSpectrum, quantity: Quantity,
+           pts: NDArray, order: int) -> NDArray[np.float64]:
+    x, wts = np.polynomial.legendre.leggauss(order)
+    a, b = pts[:-1, None], pts[1:, None]
+    nodes = (0.5 * (b - a) * x + 0.5 * (a + b)).ravel()
+    weights = (0.5 * (b - a) * wts).ravel()
+    H = frequency_response(system, nodes).of(quantity)
+    return 2.0 * np.einsum("k,kd->d", weights * spectrum.S(nodes), np.abs(H) ** 2)
+
+
+def _quadrature(system: LinearSystem, spectrum: ErrorSpectrum,
+                quantity: Quantity) -> tuple[NDArray, float]:
+    lo, hi = spectrum.band_rad_s
+    extra = spectrum.omega_rad_s if isinstance(spectrum, PiecewiseLinearSpectrum) else ()
+    pts = _breakpoints(system, lo, hi, extra)
+    fine = _gauss(system, spectrum, quantity, pts, 64)
+    coarse = _gauss(system, spectrum, quantity, pts, 32)
+    scale = np.maximum(np.abs(fine), np.finfo(float).tiny)
+    return fine, float(np.max(np.abs(fine - coarse) / scale))
+
+
+def mean_square(system: LinearSystem, spectrum: ErrorSpectrum, *,
+                quantity: Quantity = Quantity.DISPLACEMENT) -> MeanSquareResult:
+    """Mean square of every DOF under ``spectrum`` (Eq. 17 over the spectrum's band).
+
+    Parameters
+    ----------
+    system : LinearSystem
+        From :func:`analytic.system.eq11_system` or the MuJoCo extraction.
+    spectrum : ErrorSpectrum
+        Two-sided per rad/s internally (see :mod:`analytic.spectra`).
+    quantity : Quantity
+        Displacement (default) or velocity.
+    """
+    if quantity is Quantity.ACCELERATION:
+        ms, err = _quadrature(system, spectrum, quantity)
+        return MeanSquareResult(system.dofs, ms, quantity, "quadrature", err)
+    if isinstance(spectrum, PiecewiseLinearSpectrum):
+        ms, cond = mean_square_batch(system.M[None], system.C[None], system.K[None],
+                                     system.J[None], np.array([system.k_t]),
+                                     np.array([system.c_t]), spectrum, quantity=quantity)
+        if cond[0] <= MAX_CONDITION:
+            bound = float(cond[0]) * 64 * np.finfo(float).eps
+            return MeanSquareResult(system.dofs, np.maximum(ms[0], 0.0), quantity,
+                                    "closed-form", bound)
+    ms, err = _quadrature(system, spectrum, quantity)
+    return MeanSquareResult(system.dofs, ms, quantity, "quadrature", err)
+
+
+def mean_square_unbounded_white(system: LinearSystem, level_m2_per_rad_s: float) -> MeanSquareResult:
+    """Eq. 16 for a white error of two-sided level ``S0`` at every frequency (displacement).
+
+    ``E[x^2] = S0 integral_{-inf}^{inf} |H|^2 dw = 2 pi S0 Re sum_j beta_j``.
+    """
+    if not (np.isfinite(level_m2_per_rad_s) and level_m2_per_rad_s >= 0):
+        raise InputError(f"PSD level {level_m2_per_rad_s!r} must be finite and >= 0")
+    pr = pole_residue(system.M[None], system.C[None], system.K[None], system.J[None],
+                      np.array([system.k_t]), np.array([system.c_t]))
+    ms = 2 * np.pi * level_m2_per_rad_s * np.real(_beta(pr).sum(axis=-1))[0]
+    bound = float(pr.condition[0]) * 64 * np.finfo(float).eps
+    return MeanSquareResult(system.dofs, ms, Quantity.DISPLACEMENT, "closed-form", bound)
+
+
+def response_psd(system: LinearSystem, spectrum: ErrorSpectrum, omega_rad_s: ArrayLike, *,
+                 quantity: Quantity = Quantity.DISPLACEMENT) -> NDArray[np.float64]:
+    """Two-sided response PSD ``|H|^2 S`` of every DOF, shape (nw, ndof) [unit^2/(rad/s)]."""
+    fr = frequency_response(system, omega_rad_s)
+    return np.abs(fr.of(quantity)) ** 2 * spectrum.S(fr.omega_rad_s)[:, None]
