@@ -1,10 +1,8 @@
-"""Frequency-domain method of the paper (Eqs. 11-17): pure numpy/scipy, no MuJoCo."""
+"""Frequency-domain method of the paper (Eqs. 11-17): pure numpy/scipy, no MuJoCo.
 
-from .modes import ModalResult, modes
-from .params import GearParams, ParameterError
-from .system import DOFS, LinearSystem, eq11_system, error_force
-
-__all__ = [
-    "DOFS", "GearParams", "LinearSystem", "ModalResult", "ParameterError",
-    "eq11_system", "error_force", "modes",
-]
+Modules: :mod:`~analytic.params` (Table 1), :mod:`~analytic.system` (Eq. 11),
+:mod:`~analytic.modes`, :mod:`~analytic.spectra` (PSD conventions), :mod:`~analytic.frf`
+(Eqs. 12-15), :mod:`~analytic.meansquare` (Eqs. 16-17), :mod:`~analytic.sweep`,
+:mod:`~analytic.iso1328` and :mod:`~analytic.quality`.  Import what you need from them;
+this package file stays empty of imports so the CLI starts fast.
+"""

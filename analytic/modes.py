@@ -11,7 +11,6 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-import scipy.linalg as sla
 from numpy.typing import NDArray
 
 from .system import LinearSystem
@@ -66,8 +65,8 @@ def elastic_basis(system: LinearSystem) -> tuple[NDArray, NDArray]:
     """
     phi0 = system.rigid_mode()
     phi0 = phi0 / np.sqrt(phi0 @ system.M @ phi0)
-    T = sla.null_space((system.M @ phi0)[None, :])
-    return phi0, T
+    _, _, vt = np.linalg.svd((system.M @ phi0)[None, :])
+    return phi0, vt[1:].T
 
 
 def _damping_from_eigs(lam: NDArray) -> tuple[NDArray, NDArray, NDArray]:
@@ -91,7 +90,11 @@ def modes(system: LinearSystem) -> ModalResult:
     """Undamped modes and damped-eigenvalue damping ratios of ``system``."""
     phi0, T = elastic_basis(system)
     Mr, Kr, Cr = (T.T @ A @ T for A in (system.M, system.K, system.C))
-    w2, vr = sla.eigh(Kr, Mr)
+    # generalised symmetric problem Kr v = w^2 Mr v through the Cholesky factor of Mr
+    L = np.linalg.cholesky(Mr)
+    Linv = np.linalg.inv(L)
+    w2, u = np.linalg.eigh(Linv @ Kr @ Linv.T)
+    vr = Linv.T @ u
     shapes = np.column_stack([phi0, T @ vr])
     shapes = shapes * np.sign(shapes[np.argmax(np.abs(shapes), axis=0), np.arange(system.n)])
     m = Mr.shape[0]

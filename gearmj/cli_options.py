@@ -1,0 +1,59 @@
+"""Option groups shared by several sub-commands, and their conversion to library objects."""
+
+from __future__ import annotations
+
+import argparse
+
+from analytic.errors import InputError
+from analytic.params import GearParams
+from analytic.spectra import ErrorSpectrum, PsdReading, band_limited_white, read_psd_csv
+
+__all__ = ["add_param_options", "add_error_options", "params_from", "spectrum_from"]
+
+
+def add_param_options(p: argparse.ArgumentParser) -> None:
+    """``--set``, ``--params`` and ``--json``."""
+    p.add_argument("--set", dest="assignments", action="append", default=[],
+                   metavar="NAME=VALUE", help="override one parameter (SI units); repeatable")
+    p.add_argument("--params", dest="params_file", metavar="FILE.toml",
+                   help="flat TOML table of parameter overrides (SI units)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+
+
+def add_error_options(p: argparse.ArgumentParser, *, required: bool = True) -> None:
+    """The error-spectrum options of ``gearmj analytic`` (SD, level or table)."""
+    g = p.add_mutually_exclusive_group(required=required)
+    g.add_argument("--error-sd", type=float, metavar="SD",
+                   help="error standard deviation [m], band-limited white over --band")
+    g.add_argument("--psd-level", type=float, metavar="S",
+                   help="two-sided white level [m^2/(rad/s)] over --band")
+    g.add_argument("--psd-file", metavar="CSV",
+                   help="one-sided PSD table, header frequency_hz,psd_m2_per_hz")
+    p.add_argument("--band", nargs=2, type=float, metavar=("F_LO", "F_HI"),
+                   help="error band [Hz] for --error-sd / --psd-level")
+    p.add_argument("--psd-reading", choices=[r.value for r in PsdReading],
+                   default=PsdReading.TWO_SIDED.value,
+                   help="how --error-sd becomes a level (ERRATA #10); default two-sided")
+
+
+def params_from(args: argparse.Namespace) -> GearParams:
+    """Parameters from ``--params`` then ``--set``."""
+    return GearParams.from_sources(toml_file=args.params_file, assignments=args.assignments)
+
+
+def spectrum_from(args: argparse.Namespace) -> ErrorSpectrum:
+    """Error spectrum from the options added by :func:`add_error_options`."""
+    if args.psd_file is not None:
+        if args.band is not None:
+            raise InputError("--band does not apply to --psd-file (the table sets the band)")
+        return read_psd_csv(args.psd_file)
+    if args.band is None:
+        which = "--error-sd" if args.error_sd is not None else "--psd-level"
+        raise InputError(f"{which} needs --band F_LO F_HI (Hz)")
+    f_lo, f_hi = args.band
+    if args.error_sd is not None and args.error_sd < 0:
+        raise InputError(f"--error-sd {args.error_sd:g}: must be >= 0 (m)")
+    if args.psd_level is not None and args.psd_level < 0:
+        raise InputError(f"--psd-level {args.psd_level:g}: must be >= 0 (m^2/(rad/s))")
+    return band_limited_white(f_lo, f_hi, sd_m=args.error_sd, level_m2_per_rad_s=args.psd_level,
+                              reading=PsdReading(args.psd_reading))

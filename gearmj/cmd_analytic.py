@@ -1,0 +1,75 @@
+"""``gearmj analytic`` and ``gearmj sweep``: the frequency-domain method on the MJCF model."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+
+from analytic.meansquare import mean_square
+from analytic.sweep import Spacing, sweep, sweep_values
+
+from .cli_options import add_error_options, add_param_options, params_from, spectrum_from
+from .extract import extract_system
+from .model import build_model
+from .output import atomic_write_text, dumps, format_table
+
+__all__ = ["register"]
+
+
+def register(sub) -> None:
+    """Add the sub-commands of this module."""
+    p = sub.add_parser("analytic", help="mean square and RMS of every DOF (Eqs. 16-17)")
+    add_param_options(p)
+    add_error_options(p)
+    p.set_defaults(run=_analytic)
+    p = sub.add_parser("sweep", help="analytic RMS of every DOF over a parameter range")
+    add_param_options(p)
+    add_error_options(p)
+    p.add_argument("--param", required=True, help="parameter to sweep (a GearParams name)")
+    p.add_argument("--start", type=float, required=True, help="first value (SI)")
+    p.add_argument("--stop", type=float, required=True, help="last value (SI)")
+    p.add_argument("--num", type=int, required=True, help="number of points (>= 1)")
+    p.add_argument("--log", action="store_true", help="logarithmic spacing")
+    p.add_argument("--csv", metavar="FILE", help="also write the sweep as CSV")
+    p.set_defaults(run=_sweep)
+
+
+def _analytic(args: argparse.Namespace) -> int:
+    params = params_from(args)
+    spectrum = spectrum_from(args)
+    # the MJCF model is the source of truth: its extracted matrices feed the method
+    result = mean_square(extract_system(build_model(params)), spectrum)
+    if args.json:
+        print(dumps({**result.as_maps(), "method": result.method,
+                     "error_variance_m2": spectrum.variance_m2,
+                     "band_hz": list(spectrum.band_hz)}))
+        return 0
+    print(format_table(["dof", "mean square (SI)", "RMS (SI)"],
+                       [[d, float(m), float(r)] for d, m, r in
+                        zip(result.dofs, result.mean_square, result.rms)]))
+    return 0
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    params = params_from(args)
+    spectrum = spectrum_from(args)
+    values = sweep_values(args.start, args.stop, args.num,
+                          spacing=Spacing.LOG if args.log else Spacing.LINEAR)
+    result = sweep(params, args.param, values, spectrum)
+    if args.csv:
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow([args.param, *(f"rms_{d}" for d in result.dofs)])
+        for v, row in zip(result.values, result.rms):
+            w.writerow([repr(float(v)), *(repr(float(x)) for x in row)])
+        atomic_write_text(args.csv, buf.getvalue())
+    if args.json:
+        print(dumps({"param": result.param, "values": result.values,
+                     "rms": {d: result.rms[:, i] for i, d in enumerate(result.dofs)},
+                     "elapsed_s": result.elapsed_s}))
+        return 0
+    print(format_table([args.param, *(f"rms {d}" for d in result.dofs)],
+                       [[float(v), *map(float, row)] for v, row in zip(result.values, result.rms)]))
+    print(f"\n{len(values)} points in {result.elapsed_s * 1e3:.2f} ms")
+    return 0
