@@ -22,11 +22,11 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The full argument parser (sub-commands register themselves)."""
-    from . import cmd_analytic, cmd_linear
+    from . import cmd_analytic, cmd_linear, cmd_mc
 
     parser = _Parser(prog="gearmj", description=(__doc__ or "").splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for module in (cmd_linear, cmd_analytic):
+    for module in (cmd_linear, cmd_analytic, cmd_mc):
         module.register(sub)
     return parser
 

@@ -36,11 +36,11 @@ from analytic.system import DOFS
 from .extract import extract_system
 from .integrator import DEFAULT_TIMESTEP_S, default_transient_s, stability_limit_s
 from .model import GearModel, Integrator, build_model
-from .signals import synthesise
+from .signals import ErrorSignal, synthesise
 from .stats import RolloutStats, StreamStats
 
 __all__ = ["MonteCarloConfig", "MonteCarloRun", "SimulationDiverged", "run_ensemble",
-           "rollout_forces", "Progress"]
+           "rollout_forces", "realisation", "Progress"]
 
 Progress = Callable[[int, int], None]
 _STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -82,6 +82,9 @@ class MonteCarloConfig:
         Welch hop [s]; segments are twice as long (rounded to a power of two in steps).
     trace_s : float
         Length of the time trace kept from rollout 0 after the transient [s].
+    check_stability : bool
+        Refuse a timestep beyond the computed stability limit (turn off only to study
+        divergence detection).
     """
 
     rollouts: int
@@ -96,6 +99,7 @@ class MonteCarloConfig:
     signal_period_s: float | None = None
     welch_block_s: float = 0.125
     trace_s: float = 0.0
+    check_stability: bool = True
 
     def __post_init__(self) -> None:
         if isinstance(self.rollouts, bool) or int(self.rollouts) != self.rollouts or self.rollouts < 1:
@@ -118,6 +122,18 @@ class MonteCarloConfig:
     def n_threads(self) -> int:
         """Threads actually used."""
         return self.threads or os.cpu_count() or 1
+
+    @property
+    def period_s(self) -> float:
+        """Error signal period [s]."""
+        return self.signal_period_s or min(self.duration_s, 4.0)
+
+
+def realisation(spectrum: ErrorSpectrum, config: MonteCarloConfig, index: int) -> ErrorSignal:
+    """The error signal of rollout ``index`` (its own ``SeedSequence.spawn`` stream)."""
+    seq = np.random.SeedSequence(config.seed).spawn(index + 1)[index]
+    return synthesise(spectrum, timestep_s=config.timestep_s, period_s=config.period_s,
+                      rng=np.random.default_rng(seq))
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -195,7 +211,7 @@ def run_ensemble(spectrum: ErrorSpectrum, config: MonteCarloConfig, *,
     gm = build_model(base.params, timestep_s=config.timestep_s, integrator=config.integrator)
     system = extract_system(gm)
     limit = stability_limit_s(gm, system, config.integrator)
-    if config.timestep_s > limit:
+    if config.check_stability and config.timestep_s > limit:
         raise InputError(f"--timestep {config.timestep_s:g} s exceeds the stability limit "
                          f"{limit:.4g} s of {config.integrator.value} for this model")
     transient = (default_transient_s(system) if config.transient_s is None
@@ -208,7 +224,6 @@ def run_ensemble(spectrum: ErrorSpectrum, config: MonteCarloConfig, *,
     n_steps = int(round(cfg.duration_s / dt))
     first_kept = int(np.ceil(transient / dt - 1e-9))  # state index j holds time (j+1) dt
     first_kept = max(first_kept - 1, 0)
-    period = cfg.signal_period_s or min(cfg.duration_s, 4.0)
     block = 1 << int(round(np.log2(max(cfg.welch_block_s / dt, 8))))
     block = min(block, max(8, (n_steps - first_kept) // 2))
     m = gm.model
@@ -222,7 +237,6 @@ def run_ensemble(spectrum: ErrorSpectrum, config: MonteCarloConfig, *,
     mujoco.mj_forward(m, d0)
     s0 = np.zeros(mujoco.mj_stateSize(m, _STATE))
     mujoco.mj_getState(m, d0, s0, _STATE)
-    seeds = np.random.SeedSequence(cfg.seed).spawn(cfg.rollouts)
     qidx = 1 + gm.qpos_index  # FULLPHYSICS state = [time, qpos, qvel, ...]
     n_trace = int(round(cfg.trace_s / dt))
     trace = np.zeros((0, len(DOFS)))
@@ -233,8 +247,7 @@ def run_ensemble(spectrum: ErrorSpectrum, config: MonteCarloConfig, *,
     try:
         for g0 in range(0, cfg.rollouts, group):
             ids = range(g0, min(g0 + group, cfg.rollouts))
-            signals = [synthesise(spectrum, timestep_s=dt, period_s=period,
-                                  rng=np.random.default_rng(seeds[i])) for i in ids]
+            signals = [realisation(spectrum, cfg, i) for i in ids]
             acc = StreamStats(len(ids), len(DOFS), block=block, timestep_s=dt)
             state = np.tile(s0, (len(ids), 1))
             for c0 in range(0, n_steps, cfg.chunk_steps):

@@ -67,7 +67,7 @@ class StreamStats:
     def __init__(self, rollouts: int, ndof: int, *, block: int, timestep_s: float) -> None:
         self.block = int(block)
         self.dt = float(timestep_s)
-        self._buf = np.zeros((rollouts, 0, ndof))
+        self._buf = np.zeros((rollouts, ndof, 0))
         self._prev: NDArray | None = None
         self._sum = np.zeros((rollouts, ndof))
         self._sum2 = np.zeros((rollouts, ndof))
@@ -77,30 +77,35 @@ class StreamStats:
         self._nseg = 0
 
     def push(self, y: NDArray) -> None:
-        """Add samples ``y`` of shape (R, n, ndof), in time order."""
-        buf = np.concatenate([self._buf, y], axis=1) if self._buf.shape[1] else y
-        nfull = buf.shape[1] // self.block
+        """Add samples ``y`` of shape (R, n, ndof), in time order.
+
+        Internally time is the last, contiguous axis, so every reduction runs along one
+        contiguous row per (rollout, DOF) and its rounding does not depend on ``R``.
+        """
+        y = np.ascontiguousarray(np.swapaxes(y, 1, 2))
+        buf = np.concatenate([self._buf, y], axis=2) if self._buf.shape[2] else y
+        nfull = buf.shape[2] // self.block
         for j in range(nfull):
-            self._consume(buf[:, j * self.block:(j + 1) * self.block])
-        self._buf = buf[:, nfull * self.block:].copy()
+            self._consume(buf[:, :, j * self.block:(j + 1) * self.block])
+        self._buf = buf[:, :, nfull * self.block:].copy()
 
     def _consume(self, blk: NDArray) -> None:
-        self._sum += blk.sum(axis=1)
-        self._sum2 += (blk * blk).sum(axis=1)
-        self._n += blk.shape[1]
+        self._sum += blk.sum(axis=2)
+        self._sum2 += (blk * blk).sum(axis=2)
+        self._n += blk.shape[2]
         if self._prev is not None:
-            seg = np.concatenate([self._prev, blk], axis=1)
-            seg = seg - seg.mean(axis=1, keepdims=True)
-            spec = np.fft.rfft(seg * self._win[None, :, None], axis=1)
-            self._psd += np.abs(spec) ** 2
+            seg = np.concatenate([self._prev, blk], axis=2)
+            seg = seg - seg.mean(axis=2, keepdims=True)
+            spec = np.fft.rfft(seg * self._win, axis=2)
+            self._psd += np.swapaxes(np.abs(spec) ** 2, 1, 2)
             self._nseg += 1
         self._prev = blk.copy()
 
     def finish(self) -> RolloutStats:
         """Close the stream (the last partial block joins the sums, not the PSD)."""
         tail = self._buf
-        s, s2, n = self._sum + tail.sum(axis=1), self._sum2 + (tail * tail).sum(axis=1), \
-            self._n + tail.shape[1]
+        s, s2, n = self._sum + tail.sum(axis=2), self._sum2 + (tail * tail).sum(axis=2), \
+            self._n + tail.shape[2]
         if n == 0:
             raise ValueError("no samples after the transient")
         mean, ms = s / n, s2 / n

@@ -1,0 +1,79 @@
+"""``gearmj mc``: the Monte Carlo ensemble on MuJoCo, compared with the analytic figure."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from analytic.meansquare import mean_square
+
+from .cli_options import add_error_options, add_param_options, params_from, spectrum_from
+from .extract import extract_system
+from .integrator import DEFAULT_TIMESTEP_S
+from .model import Integrator, build_model
+from .montecarlo import MonteCarloConfig, run_ensemble
+from .output import dumps, format_table
+from .progress import ProgressBar
+from .results import summarise, write_result
+
+__all__ = ["register"]
+
+
+def register(sub) -> None:
+    """Add ``gearmj mc``."""
+    p = sub.add_parser("mc", help="Monte Carlo ensemble of MuJoCo rollouts")
+    add_param_options(p)
+    add_error_options(p)
+    p.add_argument("--rollouts", type=int, required=True, help="number of rollouts (>= 1)")
+    p.add_argument("--duration", type=float, required=True,
+                   help="simulated time per rollout, transient included [s]")
+    p.add_argument("--transient", type=float, default=None,
+                   help="discarded start [s] (default: slowest mode decays by 1e3)")
+    p.add_argument("--timestep", type=float, default=DEFAULT_TIMESTEP_S, help="step [s]")
+    p.add_argument("--integrator", default=Integrator.RK4.value,
+                   help="Euler, RK4, implicit or implicitfast (default RK4)")
+    p.add_argument("--threads", type=int, default=None, help="threads (default: all cores)")
+    p.add_argument("--seed", type=int, default=0, help="root seed (>= 0)")
+    p.add_argument("--chunk", type=int, default=5000, help="steps per rollout call")
+    p.add_argument("--out", metavar="DIR", help="write mc_result.json and mc_result.npz")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(run=_mc)
+
+
+def _mc(args: argparse.Namespace) -> int:
+    params = params_from(args)
+    spectrum = spectrum_from(args)
+    try:
+        integrator = Integrator.parse(args.integrator)
+    except ValueError as exc:
+        from analytic.errors import InputError
+
+        raise InputError(str(exc)) from None
+    config = MonteCarloConfig(
+        rollouts=args.rollouts, duration_s=args.duration, transient_s=args.transient,
+        timestep_s=args.timestep, integrator=integrator, threads=args.threads,
+        seed=args.seed, chunk_steps=args.chunk)
+    gm = build_model(params)
+    analytic = mean_square(extract_system(gm), spectrum)
+    bar = ProgressBar("gearmj mc", enabled=not args.quiet)
+    run = run_ensemble(spectrum, config, model=gm, progress=bar)
+    result = summarise(run, analytic_rms=dict(zip(analytic.dofs, map(float, analytic.rms))))
+    if run.interrupted:
+        print(f"gearmj mc: interrupted; keeping {run.completed} of {config.rollouts} "
+              "rollouts", file=sys.stderr)
+    if args.out:
+        for path in write_result(result, args.out):
+            print(f"wrote {path}", file=sys.stderr)
+    if args.json:
+        print(dumps(result.to_json()))
+    else:
+        rows = [[d, result.mean[d].value, result.sd[d].value, result.rms[d].value,
+                 result.rms[d].lo, result.rms[d].hi, result.analytic_rms[d],
+                 result.z_scores()[d] if run.completed > 1 else float("nan")]
+                for d in result.dofs]
+        print(format_table(["dof", "mean", "sd", "rms", "rms lo95", "rms hi95",
+                            "analytic rms", "z(ms)"], rows))
+        print(f"\n{run.completed} rollouts x {run.n_steps} steps, {config.integrator.value} "
+              f"dt={config.timestep_s:g} s, transient {run.config.transient_s:.4g} s, "
+              f"{run.steps_per_second:,.0f} steps/s")
+    return 130 if run.interrupted else 0

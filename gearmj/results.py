@@ -1,0 +1,117 @@
+"""User-facing Monte Carlo figures with 95 % intervals, and their JSON / NPZ forms."""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .montecarlo import MonteCarloRun
+from .output import atomic_write_bytes, atomic_write_text, jsonable
+from .stats import EnsembleFigure, ensemble, t_interval
+
+__all__ = ["MonteCarloResult", "summarise", "write_result"]
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class MonteCarloResult:
+    """Ensemble statistics of every DOF, each with its 95 % interval.
+
+    The interval is Student's t over the per-rollout time averages (independent rollouts).
+
+    Attributes
+    ----------
+    dofs : tuple of str
+        DOF names (Eq. 11 order).
+    mean, sd, rms : dict of str to EnsembleFigure
+        Time-and-ensemble mean, standard deviation about the mean, and RMS (SI units).
+    psd_freq_hz : ndarray, shape (nf,)
+        Welch frequencies [Hz].
+    psd_m2_per_rad_s : ndarray, shape (nf, ndof)
+        Ensemble-mean Welch PSD, two-sided per rad/s.
+    psd_ci95 : ndarray, shape (2, nf, ndof)
+        Its 95 % interval between rollouts.
+    analytic_rms : dict of str to float or None
+        The analytic RMS of the same case, where one exists.
+    run : MonteCarloRun
+        The raw run (configuration, per-rollout values, trace).
+    """
+
+    dofs: tuple[str, ...]
+    mean: dict[str, EnsembleFigure]
+    sd: dict[str, EnsembleFigure]
+    rms: dict[str, EnsembleFigure]
+    psd_freq_hz: NDArray[np.float64]
+    psd_m2_per_rad_s: NDArray[np.float64]
+    psd_ci95: NDArray[np.float64]
+    analytic_rms: dict[str, float] | None
+    run: MonteCarloRun
+
+    def z_scores(self) -> dict[str, float]:
+        """``(MC - analytic) / standard error`` of the mean square, per DOF."""
+        if self.analytic_rms is None:
+            return {}
+        ms = self.run.stats.mean_square
+        out = {}
+        for i, d in enumerate(self.dofs):
+            se = ms[:, i].std(ddof=1) / np.sqrt(ms.shape[0]) if ms.shape[0] > 1 else np.nan
+            out[d] = float((ms[:, i].mean() - self.analytic_rms[d] ** 2) / se)
+        return out
+
+    def to_json(self) -> dict:
+        """The ``gearmj mc --json`` object (SI units)."""
+        cfg = self.run.config
+        fig = lambda m: {d: m[d].value for d in self.dofs}  # noqa: E731
+        ci = lambda m: {d: [m[d].lo, m[d].hi] for d in self.dofs}  # noqa: E731
+        return jsonable({
+            "mean": fig(self.mean), "mean_ci95": ci(self.mean),
+            "sd": fig(self.sd), "sd_ci95": ci(self.sd),
+            "rms": fig(self.rms), "rms_ci95": ci(self.rms),
+            "analytic_rms": self.analytic_rms,
+            "z_mean_square": self.z_scores() or None,
+            "ci_method": "Student t over independent rollouts (time averages)",
+            "timestep": cfg.timestep_s, "integrator": cfg.integrator.value.lower(),
+            "rollouts": self.run.completed, "rollouts_requested": cfg.rollouts,
+            "duration": cfg.duration_s, "transient": cfg.transient_s, "seed": cfg.seed,
+            "threads": cfg.n_threads, "n_steps": self.run.n_steps,
+            "steps_per_second": self.run.steps_per_second,
+            "elapsed_s": self.run.elapsed_s, "interrupted": self.run.interrupted,
+        })
+
+
+def summarise(run: MonteCarloRun, *, analytic_rms: dict[str, float] | None = None) -> MonteCarloResult:
+    """Turn a raw run into figures with intervals."""
+    st = run.stats
+    mean = ensemble(st.mean, root=False)
+    sd = ensemble(st.variance, root=True)
+    rms = ensemble(st.mean_square, root=True)
+    psd, lo, hi = t_interval(st.psd_m2_per_rad_s)
+    d = run.dofs
+    return MonteCarloResult(d, dict(zip(d, mean)), dict(zip(d, sd)), dict(zip(d, rms)),
+                            st.psd_freq_hz, psd, np.stack([lo, hi]), analytic_rms, run)
+
+
+def write_result(result: MonteCarloResult, out_dir: str | Path) -> tuple[Path, Path]:
+    """Write ``mc_result.json`` and ``mc_result.npz`` (PSDs and per-rollout values) atomically."""
+    out = Path(out_dir)
+    js = out / "mc_result.json"
+    npz = out / "mc_result.npz"
+    st = result.run.stats
+    buf = io.BytesIO()
+    np.savez(buf, dofs=np.array(result.dofs), psd_freq_hz=result.psd_freq_hz,
+             psd_m2_per_rad_s=result.psd_m2_per_rad_s, psd_ci95=result.psd_ci95,
+             rollout_mean=st.mean, rollout_mean_square=st.mean_square,
+             rollout_variance=st.variance, trace_t_s=result.run.trace_t_s,
+             trace=result.run.trace)
+    atomic_write_bytes(npz, buf.getvalue())
+    payload = {**result.to_json(),
+               "psd": {"freq_hz": result.psd_freq_hz.tolist(),
+                       "convention": "two-sided per rad/s",
+                       **{dof: result.psd_m2_per_rad_s[:, i].tolist()
+                          for i, dof in enumerate(result.dofs)}}}
+    atomic_write_text(js, json.dumps(jsonable(payload), indent=1, allow_nan=False))
+    return js, npz

@@ -1,0 +1,132 @@
+"""Monte Carlo on MuJoCo rollouts: injection, determinism, agreement with the analytic method.
+
+Tolerances are derived, not guessed.  For an ensemble of ``R`` independent rollouts the
+difference between the Monte Carlo mean square and the analytic one splits into
+
+* the integrator (and transient) bias, measured exactly here by comparing each rollout with
+  the exact continuous-time response to *the same* realisation (:mod:`gearmj.reference`);
+* the sampling error, whose standard error ``SE`` comes from the spread between rollouts.
+
+The assertion is ``|MC - analytic| <= |bias| + 3 SE``: the issue's ``|z| < 3`` criterion plus
+the measured bias.  Seeds are fixed, so every run of the suite gives the same numbers.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from analytic.errors import InputError
+from analytic.meansquare import mean_square
+from analytic.spectra import band_limited_white, from_table
+from gearmj.model import Integrator, build_model
+from gearmj.montecarlo import (MonteCarloConfig, SimulationDiverged, realisation,
+                               rollout_forces, run_ensemble)
+from gearmj.reference import line_response
+
+WHITE = band_limited_white(0.0, 200.0, sd_m=1e-6)
+# a coloured error: one-sided PSD rising then falling over 0-300 Hz (m^2/Hz)
+COLOURED = from_table([0.0, 50.0, 120.0, 300.0], [0.0, 4e-15, 6e-15, 1e-15])
+CHECKED = ("y1", "y2", "theta_1", "theta_2")
+
+
+def _exact_rollout_ms(system, spectrum, run):
+    """Per-rollout mean square of the exact response at the run's own sample times."""
+    cfg = run.config
+    dt = cfg.timestep_s
+    n_kept = run.stats.samples
+    t = (run.n_steps - n_kept + 1 + np.arange(n_kept)) * dt
+    return np.array([np.mean(line_response(system, realisation(spectrum, cfg, i), t) ** 2,
+                             axis=0) for i in range(run.completed)])
+
+
+@pytest.fixture(scope="module", params=["white", "coloured"])
+def ensemble_case(request, mj_system):
+    spectrum = WHITE if request.param == "white" else COLOURED
+    cfg = MonteCarloConfig(rollouts=8, duration_s=0.8, seed=11, threads=2)
+    run = run_ensemble(spectrum, cfg)
+    return spectrum, run, _exact_rollout_ms(mj_system, spectrum, run)
+
+
+def test_mc_agrees_with_analytic_within_interval_plus_bias(ensemble_case, mj_system):
+    spectrum, run, exact = ensemble_case
+    analytic = mean_square(mj_system, spectrum).mean_square
+    ms = run.stats.mean_square
+    R = ms.shape[0]
+    for name in CHECKED:
+        i = mj_system.dofs.index(name)
+        bias = np.mean(ms[:, i] - exact[:, i])
+        # integrator + transient bias of RK4 at 10 us is small (docs/integrator.md)
+        assert abs(bias) <= 2e-3 * analytic[i], name
+        se = ms[:, i].std(ddof=1) / np.sqrt(R)
+        assert abs(ms[:, i].mean() - analytic[i]) <= abs(bias) + 3.0 * se, name
+        # and the exact responses alone (no integrator at all) are within 3 SE too
+        se_exact = exact[:, i].std(ddof=1) / np.sqrt(R)
+        assert abs(exact[:, i].mean() - analytic[i]) <= 3.0 * se_exact, name
+
+
+def test_rollout_equals_plain_mj_step_loop():
+    """The threaded, chunked pipeline equals a Python ``mj_step`` loop bit for bit."""
+    cfg = MonteCarloConfig(rollouts=2, duration_s=0.02, transient_s=0.0, seed=3,
+                           threads=2, chunk_steps=333, trace_s=0.02)
+    run = run_ensemble(WHITE, cfg)
+    gm = build_model(timestep_s=cfg.timestep_s, integrator=cfg.integrator)
+    from gearmj.extract import extract_system
+
+    system = extract_system(gm)
+    J = np.zeros(gm.model.nv)
+    J[gm.qvel_index] = system.J
+    sig = realisation(WHITE, cfg, 0)
+    e, ed = sig.sample(0, run.n_steps)
+    forces = rollout_forces(gm, J, system.k_t, system.c_t, e[None], ed[None])[0]
+    d = mujoco.MjData(gm.model)
+    ref = np.empty((run.n_steps, 6))
+    for n in range(run.n_steps):
+        d.qfrc_applied[:] = forces[n]
+        mujoco.mj_step(gm.model, d)
+        ref[n] = d.qpos[gm.qpos_index]
+    assert run.trace.shape == ref.shape
+    assert np.array_equal(run.trace, ref)
+    assert np.any(ref != 0)
+
+
+@pytest.mark.parametrize("threads, chunk, group", [(1, 20000, 1), (2, 777, 3), (2, 4000, 4)])
+def test_same_seed_same_numbers_for_any_threads_and_chunks(threads, chunk, group):
+    base = dict(rollouts=4, duration_s=0.2, seed=5, transient_s=0.05)
+    ref = run_ensemble(WHITE, MonteCarloConfig(**base, threads=2, chunk_steps=20000))
+    got = run_ensemble(WHITE, MonteCarloConfig(**base, threads=threads, chunk_steps=chunk,
+                                               group=group))
+    for field in ("mean", "mean_square", "variance", "psd_m2_per_rad_s"):
+        assert np.array_equal(getattr(got.stats, field), getattr(ref.stats, field)), field
+
+
+def test_timestep_beyond_stability_limit_is_refused():
+    with pytest.raises(InputError, match="stability limit"):
+        run_ensemble(WHITE, MonteCarloConfig(rollouts=1, duration_s=0.01, timestep_s=1.4e-5))
+
+
+def test_divergence_is_detected_not_returned():
+    cfg = MonteCarloConfig(rollouts=2, duration_s=0.05, transient_s=0.0, timestep_s=2.0e-5,
+                           check_stability=False, chunk_steps=500)
+    with pytest.raises(SimulationDiverged):
+        run_ensemble(WHITE, cfg)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(rollouts=0, duration_s=1.0), "rollouts"),
+    (dict(rollouts=1, duration_s=0.0), "duration"),
+    (dict(rollouts=1, duration_s=1.0, seed=-1), "seed"),
+    (dict(rollouts=1, duration_s=1.0, transient_s=2.0), "transient"),
+    (dict(rollouts=1, duration_s=1.0, timestep_s=-1e-5), "timestep"),
+])
+def test_bad_config_refused(kwargs, match):
+    with pytest.raises(InputError, match=match):
+        MonteCarloConfig(**kwargs)
+
+
+def test_integrator_names():
+    assert Integrator.parse("rk4") is Integrator.RK4
+    assert Integrator.parse("implicitfast") is Integrator.IMPLICITFAST
+    with pytest.raises(ValueError, match="not known"):
+        Integrator.parse("leapfrog")
