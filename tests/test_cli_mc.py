@@ -1,0 +1,135 @@
+"""``gearmj analytic``, ``gearmj sweep`` and ``gearmj mc`` from the command line."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from gearmj.cli import main
+
+
+def run(capsys, *argv: str):
+    rc = main(list(argv))
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def test_analytic_json_keys_and_zero_error(capsys):
+    rc, out, _ = run(capsys, "analytic", "--error-sd", "1e-6", "--band", "0", "200", "--json")
+    assert rc == 0
+    data = json.loads(out)
+    assert set(data["rms"]) == {"y1", "y2", "theta_1", "theta_2", "theta_m", "theta_b"}
+    assert data["rms"]["y1"] == pytest.approx(np.sqrt(data["mean_square"]["y1"]), rel=1e-15)
+    rc, out, _ = run(capsys, "analytic", "--error-sd", "0", "--band", "0", "200", "--json")
+    assert rc == 0 and all(v == 0.0 for v in json.loads(out)["rms"].values())
+
+
+def test_analytic_paper_reading_doubles_mean_square(capsys):
+    _, a, _ = run(capsys, "analytic", "--error-sd", "1e-6", "--band", "0", "200", "--json")
+    _, b, _ = run(capsys, "analytic", "--error-sd", "1e-6", "--band", "0", "200", "--json",
+                  "--psd-reading", "paper")
+    ms_a, ms_b = json.loads(a)["mean_square"], json.loads(b)["mean_square"]
+    for dof in ms_a:
+        assert ms_b[dof] == pytest.approx(2 * ms_a[dof], rel=1e-12)
+
+
+def test_psd_file_and_level(capsys, tmp_path):
+    f = tmp_path / "psd.csv"
+    # one-sided 1e-6 * 4 pi m^2/Hz is the two-sided level 1e-6 m^2/(rad/s)
+    g = 1e-6 * 4 * np.pi
+    f.write_text(f"frequency_hz,psd_m2_per_hz\n0,{g!r}\n200,{g!r}\n")
+    _, a, _ = run(capsys, "analytic", "--psd-file", str(f), "--json")
+    _, b, _ = run(capsys, "analytic", "--psd-level", "1e-6", "--band", "0", "200", "--json")
+    for dof, v in json.loads(a)["mean_square"].items():
+        assert v == pytest.approx(json.loads(b)["mean_square"][dof], rel=1e-12)
+
+
+def test_sweep_json_and_csv(capsys, tmp_path):
+    csv = tmp_path / "s.csv"
+    rc, out, _ = run(capsys, "sweep", "--param", "k_y1", "--start", "1e6", "--stop", "1e9",
+                     "--num", "7", "--log", "--error-sd", "1e-6", "--band", "0", "200",
+                     "--json", "--csv", str(csv))
+    assert rc == 0
+    data = json.loads(out)
+    assert data["param"] == "k_y1" and len(data["values"]) == 7
+    assert len(data["rms"]["y1"]) == 7 and data["elapsed_s"] > 0
+    lines = csv.read_text().splitlines()
+    assert lines[0].startswith("k_y1,rms_y1") and len(lines) == 8
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["analytic", "--error-sd", "-1e-6", "--band", "0", "200"], "--error-sd"),
+    (["analytic", "--psd-level", "-1", "--band", "0", "200"], "--psd-level"),
+    (["analytic", "--error-sd", "1e-6", "--band", "200", "100"], "F_LO < F_HI"),
+    (["analytic", "--error-sd", "1e-6", "--band", "-5", "100"], ">= 0"),
+    (["analytic", "--error-sd", "1e-6"], "--band"),
+    (["analytic", "--psd-file", "/does/not/exist.csv"], "cannot read"),
+    (["analytic", "--set", "bogus=1", "--error-sd", "1e-6", "--band", "0", "200"], "unknown"),
+    (["sweep", "--param", "k_y1", "--start", "1", "--stop", "2", "--num", "0",
+      "--error-sd", "1e-6", "--band", "0", "200"], "--num"),
+    (["sweep", "--param", "nope", "--start", "1", "--stop", "2", "--num", "3",
+      "--error-sd", "1e-6", "--band", "0", "200"], "unknown parameter"),
+    (["mc", "--error-sd", "1e-6", "--band", "0", "200", "--rollouts", "0", "--duration", "1"],
+     "rollouts"),
+    (["mc", "--error-sd", "1e-6", "--band", "0", "200", "--rollouts", "2", "--duration", "0"],
+     "duration"),
+    (["mc", "--error-sd", "1e-6", "--band", "0", "200", "--rollouts", "2", "--duration", "1",
+      "--timestep", "5e-5"], "stability limit"),
+    (["mc", "--error-sd", "1e-6", "--band", "0", "200", "--rollouts", "2", "--duration", "1",
+      "--seed", "-3"], "seed"),
+    (["mc", "--error-sd", "1e-6", "--band", "0", "200", "--rollouts", "2", "--duration", "1",
+      "--seed", "abc"], "seed"),
+    (["mc", "--error-sd", "1e-6", "--band", "0", "200", "--rollouts", "2", "--duration", "1",
+      "--integrator", "verlet"], "integrator"),
+])
+def test_bad_input_refused(capsys, argv, needle):
+    rc, out, err = run(capsys, *argv)
+    assert rc == 2 and out == ""
+    assert needle in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("content", [
+    "frequency_hz,psd_m2_per_hz\n0,1\n", "freq,psd\n0,1\n1,1\n",
+    "frequency_hz,psd_m2_per_hz\n0,1\n1,abc\n", "frequency_hz,psd_m2_per_hz\n0,1\n1,-1\n",
+    "frequency_hz,psd_m2_per_hz\n5,1\n1,1\n", "frequency_hz,psd_m2_per_hz\n-1,1\n1,1\n"])
+def test_bad_psd_tables_refused(capsys, tmp_path, content):
+    f = tmp_path / "bad.csv"
+    f.write_text(content)
+    rc, out, err = run(capsys, "analytic", "--psd-file", str(f))
+    assert rc == 2 and out == "" and len(err.strip().splitlines()) == 1
+
+
+def test_mc_json_and_out(capsys, tmp_path):
+    rc, out, err = run(capsys, "mc", "--json", "--error-sd", "1e-6", "--band", "0", "200",
+                       "--rollouts", "3", "--duration", "0.25", "--seed", "4",
+                       "--out", str(tmp_path / "res"))
+    assert rc == 0
+    data = json.loads(out)  # the progress bar went to stderr, not into the JSON
+    for key in ("mean", "sd", "rms", "rms_ci95", "sd_ci95", "analytic_rms", "timestep",
+                "integrator", "rollouts", "duration", "transient", "seed", "n_steps",
+                "steps_per_second"):
+        assert key in data, key
+    assert data["integrator"] == "rk4" and data["n_steps"] == 25000
+    lo, hi = data["rms_ci95"]["y1"]
+    assert lo < data["rms"]["y1"] < hi
+    assert "gearmj mc" in err
+    saved = json.loads((tmp_path / "res" / "mc_result.json").read_text())
+    assert saved["rms"] == data["rms"] and "psd" in saved
+    npz = np.load(tmp_path / "res" / "mc_result.npz")
+    assert npz["rollout_mean_square"].shape == (3, 6)
+    assert not list((tmp_path / "res").glob(".*tmp"))  # no temporary files left behind
+
+
+@pytest.mark.slow
+def test_issue_acceptance_case(capsys):
+    """The issue's own check: 16 rollouts x 2 s, seed 7; |z| < 3 and half-width < 8 %."""
+    rc, out, _ = run(capsys, "mc", "--json", "--error-sd", "1e-6", "--band", "0", "200",
+                     "--rollouts", "16", "--duration", "2", "--seed", "7", "--quiet")
+    assert rc == 0
+    data = json.loads(out)
+    for dof in ("y1", "y2"):
+        assert abs(data["z_mean_square"][dof]) < 3
+        lo, hi = data["rms_ci95"][dof]
+        assert (hi - lo) / 2 < 0.08 * data["rms"][dof]
