@@ -7,6 +7,7 @@ prints one line on stderr and exits with status 2.
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from collections.abc import Sequence
 
@@ -16,17 +17,22 @@ __all__ = ["main", "build_parser"]
 
 
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        # let "-1e-6" reach the value check (it is a number, not an option)
+        self._negative_number_matcher = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
+
     def error(self, message: str) -> None:  # one line, exit 2, no usage dump
         raise InputError(message)
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The full argument parser (sub-commands register themselves)."""
-    from . import cmd_analytic, cmd_linear, cmd_mc
+    from . import cmd_analytic, cmd_linear, cmd_mc, cmd_quality
 
     parser = _Parser(prog="gearmj", description=(__doc__ or "").splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for module in (cmd_linear, cmd_analytic, cmd_mc):
+    for module in (cmd_linear, cmd_analytic, cmd_mc, cmd_quality):
         module.register(sub)
     return parser
 

@@ -58,4 +58,14 @@
       <joint joint="theta_b" coef="-1"/>
     </fixed>
   </tendon>
+
+  <!-- Time-varying part of the mesh stiffness (issue 6).  Affine gain on the mesh tendon:
+       force = (gainprm[1] * length) * ctrl = -delta * ctrl, so a control of dk(t) [N/m] adds
+       the spring force -dk(t) delta inside MuJoCo's step (all RK4 stages).  With ctrl = 0
+       (the linear model) it does nothing; it does not enter K, which comes from
+       qfrc_spring. -->
+  <actuator>
+    <general name="mesh_stiffness_variation" tendon="mesh" gaintype="affine" gainprm="0 -1 0"
+             biastype="none" ctrllimited="false"/>
+  </actuator>
 </mujoco>

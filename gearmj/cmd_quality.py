@@ -1,0 +1,91 @@
+"""``gearmj quality``: vibration against ISO 1328 quality class, and the class a limit needs."""
+
+from __future__ import annotations
+
+import argparse
+
+from analytic.errors import InputError
+from analytic.iso1328 import Tolerance
+from analytic.meansquare import mean_square
+from analytic.quality import ClassMapping, Mapping, equivalent_class, quality_table, required_class
+from analytic.spectra import PsdReading, read_psd_csv
+
+from .cli_options import add_param_options, params_from
+from .extract import extract_system
+from .model import build_model
+from .output import dumps, format_table
+
+__all__ = ["register"]
+
+
+def register(sub) -> None:
+    """Add ``gearmj quality``."""
+    p = sub.add_parser("quality", help="bearing vibration against ISO 1328 quality class")
+    add_param_options(p)
+    p.add_argument("--mapping", choices=[m.value for m in Mapping], default="iso-step",
+                   help="class-to-error-SD assumption (default iso-step)")
+    p.add_argument("--anchor-class", type=int, default=7, help="iso-step anchor class")
+    p.add_argument("--anchor-sd", type=float, default=1e-6, help="iso-step anchor SD [m]")
+    p.add_argument("--tolerance", choices=[t.value for t in Tolerance],
+                   default=Tolerance.TOTAL_PROFILE.value, help="fraction: which tolerance")
+    p.add_argument("--fraction-k", type=float, default=6.0, help="fraction: SD = tol / k")
+    p.add_argument("--band", nargs=2, type=float, default=[0.0, 200.0],
+                   metavar=("F_LO", "F_HI"), help="error band [Hz] (default 0 200)")
+    p.add_argument("--psd-reading", choices=[r.value for r in PsdReading],
+                   default=PsdReading.TWO_SIDED.value, help="SD-to-level convention")
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--class", dest="quality_class", type=int, help="one class (1-11)")
+    g.add_argument("--limit", type=float, help="RMS limit of --dof (SI: m or rad)")
+    g.add_argument("--psd-file", help="measured error PSD (CSV): report its equivalent class")
+    p.add_argument("--dof", default=None, help="DOF of the limit (e.g. y1)")
+    p.set_defaults(run=_quality)
+
+
+def _quality(args: argparse.Namespace) -> int:
+    params = params_from(args)
+    mapping = ClassMapping(Mapping(args.mapping), anchor_class=args.anchor_class,
+                           anchor_sd_m=args.anchor_sd, tolerance=Tolerance(args.tolerance),
+                           k=args.fraction_k)
+    system = extract_system(build_model(params))
+    table = quality_table(system, params, mapping=mapping, band_hz=tuple(args.band),
+                          reading=PsdReading(args.psd_reading))
+    out: dict = {"mapping": mapping.kind.value, "assumption": mapping.describe(),
+                 "band_hz": list(table.band_hz),
+                 "classes": [{"class": r.quality_class, "error_sd": r.error_sd_m, "rms": r.rms}
+                             for r in table.rows]}
+    if args.limit is not None:
+        if args.dof is None:
+            raise InputError("--limit needs --dof NAME (e.g. --dof y1)")
+        table = required_class(table, dof=args.dof, limit=args.limit)
+        out.update(dof=args.dof, limit=args.limit, required_class=table.required_class,
+                   margin=table.margin, rms_at_required=table.rms_at_required,
+                   exact="linear in the error SD: every class is exact, no search")
+    elif args.quality_class is not None:
+        row = table.row(args.quality_class)
+        if args.dof is not None and args.dof not in row.rms:
+            raise InputError(f"unknown DOF {args.dof!r}; choose from {', '.join(row.rms)}")
+        out.update(**{"class": row.quality_class, "error_sd": row.error_sd_m, "rms": row.rms})
+    else:
+        spectrum = read_psd_csv(args.psd_file)
+        sd, cls = equivalent_class(spectrum, mapping, params)
+        measured = mean_square(system, spectrum)
+        out.update(measured_error_sd=sd, equivalent_class=cls,
+                   measured_rms=dict(zip(measured.dofs, map(float, measured.rms))))
+    if args.json:
+        print(dumps(out))
+        return 0
+    dof = args.dof or "y1"
+    print(f"assumption: {mapping.describe()}; band {args.band[0]:g}-{args.band[1]:g} Hz")
+    print(format_table(["class", "error SD [um]", f"rms {dof} [um]"],
+                       [[r.quality_class, r.error_sd_m * 1e6, r.rms[dof] * 1e6] for r in table.rows]))
+    if args.limit is not None:
+        if table.required_class is None:
+            print(f"\nno class meets rms({dof}) <= {args.limit:g}")
+        else:
+            print(f"\nloosest class meeting rms({dof}) <= {args.limit:g}: {table.required_class} "
+                  f"(rms {table.rms_at_required:.4g}, margin {100 * table.margin:.1f} %)")
+    elif args.psd_file:
+        print(f"\nmeasured error SD {out['measured_error_sd'] * 1e6:.4g} um -> meets class "
+              f"{out['equivalent_class']}; rms({dof}) from the measured PSD "
+              f"{out['measured_rms'][dof]:.4g}")
+    return 0

@@ -1,0 +1,106 @@
+"""Quality class <-> vibration (issue 7): mappings, forward table, exact inverse, CLI."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from analytic.errors import InputError
+from analytic.iso1328 import Tolerance
+from analytic.meansquare import mean_square
+from analytic.quality import (ClassMapping, Mapping, equivalent_class, quality_table,
+                              required_class)
+from analytic.spectra import band_limited_white, from_table
+from gearmj.cli import main
+
+
+def test_iso_step_and_paper_mappings(table1):
+    iso = ClassMapping(Mapping.ISO_STEP)
+    assert iso.sd_m(7, table1) == 1e-6
+    assert iso.sd_m(9, table1) == pytest.approx(2e-6, rel=1e-15)  # the ISO step: 2x in 2 classes
+    paper = ClassMapping(Mapping.PAPER)
+    assert paper.classes() == (7, 9)
+    assert paper.sd_m(9, table1) == 2.5e-6  # the paper's 2.5x is not the ISO step
+    with pytest.raises(InputError, match="7 and 9"):
+        paper.sd_m(8, table1)
+
+
+def test_fraction_mapping_uses_iso_tolerance(table1):
+    # pinion d = 29 * 3 = 87 mm, m = 3 mm: class-5 F_alpha = sqrt(5.287^2 + 6.65^2) = 8.4956 um
+    # -> rounds to 8.5 um (0.5 um step); SD = 8.5 / 6 um
+    m = ClassMapping(Mapping.FRACTION, tolerance=Tolerance.TOTAL_PROFILE, k=6.0)
+    assert m.sd_m(5, table1) == pytest.approx(8.5e-6 / 6, rel=1e-12)
+
+
+def test_forward_matches_analytic_for_same_sd(mj_system, table1):
+    table = quality_table(mj_system, table1, mapping=ClassMapping(), band_hz=(0.0, 200.0))
+    assert [r.quality_class for r in table.rows] == list(range(1, 12))
+    for r in table.rows:
+        ref = mean_square(mj_system, band_limited_white(0, 200, sd_m=r.error_sd_m))
+        for i, dof in enumerate(ref.dofs):
+            assert r.rms[dof] == pytest.approx(ref.rms[i], rel=1e-12)
+    y1 = [r.rms["y1"] for r in table.rows]
+    assert all(a < b for a, b in zip(y1, y1[1:]))
+
+
+@pytest.mark.parametrize("limit", [1.5e-6, 0.2e-6, 1.0e-6, 3.4e-6])
+def test_inverse_gives_loosest_class_meeting_limit(mj_system, table1, limit):
+    table = quality_table(mj_system, table1, mapping=ClassMapping())
+    ans = required_class(table, dof="y1", limit=limit)
+    ok = [r.quality_class for r in table.rows if r.rms["y1"] <= limit]
+    assert ans.required_class == max(ok)
+    assert ans.rms_at_required <= limit
+    nxt = [r for r in table.rows if r.quality_class == ans.required_class + 1]
+    assert not nxt or nxt[0].rms["y1"] > limit
+    assert ans.margin == pytest.approx(limit / ans.rms_at_required - 1)
+
+
+def test_inverse_none_when_unreachable(mj_system, table1):
+    ans = required_class(quality_table(mj_system, table1, mapping=ClassMapping()),
+                         dof="y1", limit=1e-12)
+    assert ans.required_class is None
+
+
+def test_measured_psd_equivalent_class(table1):
+    # flat one-sided 2e-15 m^2/Hz over 0-200 Hz: variance 4e-13 m^2, SD 0.632 um
+    spec = from_table([0.0, 200.0], [2e-15, 2e-15])
+    sd, cls = equivalent_class(spec, ClassMapping(), table1)
+    assert sd == pytest.approx(math.sqrt(4e-13), rel=1e-12)
+    # iso-step SDs: class 5 = 0.5 um < 0.632 um <= class 6 = 0.707 um
+    assert cls == 6
+
+
+def _cli(capsys, *argv):
+    rc = main(list(argv))
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def test_cli_limit_json(capsys):
+    rc, out, _ = _cli(capsys, "quality", "--limit", "1.5e-6", "--dof", "y1", "--mapping",
+                      "iso-step", "--json")
+    assert rc == 0
+    d = json.loads(out)
+    assert len(d["classes"]) == 11
+    meets = [c["class"] for c in d["classes"] if c["rms"]["y1"] <= 1.5e-6]
+    assert d["required_class"] == max(meets)
+    assert d["rms_at_required"] <= 1.5e-6 and d["margin"] >= 0
+    # the same RMS as `gearmj analytic` for that class's SD
+    sd = [c["error_sd"] for c in d["classes"] if c["class"] == d["required_class"]][0]
+    rc, out2, _ = _cli(capsys, "analytic", "--error-sd", repr(sd), "--band", "0", "200", "--json")
+    assert json.loads(out2)["rms"]["y1"] == pytest.approx(d["rms_at_required"], rel=1e-12)
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["quality", "--class", "12"], "1 to 11"), (["quality", "--class", "0"], "1 to 11"),
+    (["quality", "--limit", "0", "--dof", "y1"], "positive"),
+    (["quality", "--limit", "-1e-6", "--dof", "y1"], "positive"),
+    (["quality", "--limit", "1e-6", "--dof", "y9"], "unknown DOF"),
+    (["quality", "--limit", "1e-6"], "--dof"),
+])
+def test_cli_bad_input(capsys, argv, needle):
+    rc, out, err = _cli(capsys, *argv)
+    assert rc == 2 and out == "" and needle in err and len(err.strip().splitlines()) == 1
