@@ -32,6 +32,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import platform
 import sys
 import time
@@ -176,6 +177,14 @@ def one_case(spectrum, integ: Integrator, dt: float, args, system, modal, dofs) 
                            integrator=integ, threads=args.threads, seed=args.seed,
                            check_stability=True)
     run = run_ensemble(spectrum, cfg)
+    # the bias is deterministic (fixed seed); only the timing is repeated, and the fastest
+    # repeat is kept, because other jobs on the machine can only slow a run down
+    elapsed = [run.elapsed_s]
+    for _ in range(args.repeats - 1):
+        again = run_ensemble(spectrum, cfg)
+        if not np.array_equal(again.stats.mean_square, run.stats.mean_square):
+            raise RuntimeError("a repeated run gave different numbers")
+        elapsed.append(again.elapsed_s)
     t0 = time.perf_counter()
     ref = reference_mean_squares(system, modal, spectrum, run)
     t_ref = time.perf_counter() - t0
@@ -187,12 +196,12 @@ def one_case(spectrum, integ: Integrator, dt: float, args, system, modal, dofs) 
         "discretisation": rel(ms, ref["zoh"]),
         "integration": rel(ms, ref["rest"]),             # bias with the transient removed
     }
-    sps = run.steps_per_second
+    sps = run.steps_per_second * run.elapsed_s / min(elapsed)
     rec = {
         "integrator": integ.value, "timestep_s": dt, "timestep_us": dt * 1e6,
         "rollouts": run.completed, "n_steps": run.n_steps, "samples": run.stats.samples,
         "transient_s": run.config.transient_s,
-        "elapsed_s": run.elapsed_s, "reference_s": t_ref,
+        "elapsed_s": min(elapsed), "elapsed_repeats_s": elapsed, "reference_s": t_ref,
         "steps_per_second": sps,
         # wall seconds to simulate one second of one rollout (all threads)
         "wall_s_per_simulated_s": 1.0 / (sps * dt),
@@ -291,12 +300,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=None, help="seconds per rollout")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--seed", type=int, default=2024)
+    ap.add_argument("--repeats", type=int, default=None,
+                    help="timing repeats per case, fastest kept (default 2; 1 with --quick)")
     ap.add_argument("--json", type=Path, default=None)
     ap.add_argument("--figure", type=Path, default=None)
     args = ap.parse_args(argv)
     quick = args.quick
     args.rollouts = args.rollouts or (2 if quick else 4)
     args.duration = args.duration or (0.3 if quick else 0.6)
+    args.repeats = args.repeats or (1 if quick else 2)
     res = ROOT / "benchmarks" / "results"
     json_path = args.json or (res / ("integrator_study_quick.json" if quick else "integrator_study.json"))
     fig_path = args.figure or (res / "integrator_convergence_quick.png" if quick
@@ -343,7 +355,8 @@ def main(argv: list[str] | None = None) -> int:
         "quick": quick,
         "spectrum": {"kind": "band_limited_white", "f_lo_hz": 0.0, "f_hi_hz": 200.0, "sd_m": 1e-6},
         "rollouts": args.rollouts, "duration_s": args.duration, "threads": args.threads,
-        "seed": args.seed, "default_timestep_s": DEFAULT_TIMESTEP_S, "test_bound": TEST_BOUND,
+        "seed": args.seed, "timing_repeats": args.repeats,
+        "load_average_at_end": list(os.getloadavg()), "default_timestep_s": DEFAULT_TIMESTEP_S, "test_bound": TEST_BOUND,
         "highest_natural_frequency_hz": float(r.natural_frequencies_hz[-1]),
         "stability_limits": limits,
         "cases": cases,
@@ -351,7 +364,7 @@ def main(argv: list[str] | None = None) -> int:
         "wall_time_s": wall,
         "environment": {"python": platform.python_version(), "mujoco": mujoco.__version__,
                         "numpy": np.__version__, "machine": platform.machine(),
-                        "cpus": __import__("os").cpu_count()},
+                        "cpus": os.cpu_count()},
     }
     json_path.parent.mkdir(parents=True, exist_ok=True)
     json_path.write_text(json.dumps(out, indent=1) + "\n")

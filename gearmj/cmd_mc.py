@@ -28,7 +28,7 @@ def register(sub) -> None:
     p.add_argument("--duration", type=float, required=True,
                    help="simulated time per rollout, transient included [s]")
     p.add_argument("--transient", type=float, default=None,
-                   help="discarded start [s] (default: slowest mode decays by 1e3)")
+                   help="discarded start [s] (default 0: rollouts start on their stationary state)")
     p.add_argument("--timestep", type=float, default=DEFAULT_TIMESTEP_S, help="step [s]")
     p.add_argument("--integrator", default=Integrator.RK4.value,
                    help="Euler, RK4, implicit or implicitfast (default RK4)")

@@ -7,9 +7,15 @@ the generalised force ``-(k_t e + c_t e') J`` in ``qfrc_applied`` at every step
 is advanced in chunks that continue from the last state, and the statistics stream
 (:mod:`gearmj.stats`), so memory does not grow with the simulated duration.
 
-Start-up: every rollout starts at rest in the static equilibrium.  The first
-``transient_s`` seconds (default: the slowest mode's free response decaying by 1e3,
-0.137 s for Table 1) are simulated and discarded; statistics cover ``[transient, duration]``.
+Start-up (:class:`Start`): by default every rollout starts on the *stationary state of its
+own realisation* (the exact steady-state displacement and velocity of the linear model for
+that sum of lines, :func:`gearmj.reference.steady_state`), so there is no start-up transient
+to simulate and throw away; the default ``transient_s`` is then 0.  The only mismatch left is
+the integrator's own error (relative 1e-4 or less at the default step), whose decay is
+negligible in a mean square.  With ``Start.REST`` the rollout starts at rest in the static
+equilibrium and the default transient is the time for the slowest mode's free response to
+decay by 1e3 (0.137 s for Table 1).  Either way the statistics cover
+``[transient, duration]``.
 
 Rollouts run in groups of ``group`` at a time on ``threads`` MjData.  A run interrupted by
 Ctrl-C keeps the groups already finished.  Divergence (MuJoCo's warnings, its silent reset
@@ -20,6 +26,7 @@ from a diverged run.
 from __future__ import annotations
 
 import dataclasses
+import enum
 import os
 import time
 from collections.abc import Callable
@@ -36,16 +43,24 @@ from analytic.system import DOFS
 from .extract import extract_system
 from .integrator import DEFAULT_TIMESTEP_S, default_transient_s, stability_limit_s
 from .model import GearModel, Integrator, build_model
+from .reference import steady_state
 from .signals import ErrorSignal, synthesise
 from .stats import RolloutStats, StreamStats
 
-__all__ = ["MonteCarloConfig", "MonteCarloRun", "SimulationDiverged", "run_ensemble",
+__all__ = ["MonteCarloConfig", "MonteCarloRun", "SimulationDiverged", "Start", "run_ensemble",
            "rollout_forces", "realisation", "Progress"]
 
 Progress = Callable[[int, int], None]
 _STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
 _BAD = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
         mujoco.mjtWarning.mjWARN_BADQPOS)
+
+
+class Start(enum.Enum):
+    """Initial state of each rollout."""
+
+    STATIONARY = "stationary"  #: steady state of the rollout's own realisation
+    REST = "rest"              #: at rest in the static equilibrium
 
 
 class SimulationDiverged(RuntimeError):
@@ -63,7 +78,8 @@ class MonteCarloConfig:
     duration_s : float
         Simulated time of each rollout, transient included [s].
     transient_s : float or None
-        Discarded start [s]; ``None`` derives it from the slowest mode.
+        Discarded start [s]; ``None``: 0 for a stationary start, else derived from the
+        slowest mode's decay.
     timestep_s : float
         Integrator step [s] (default 10 us).
     integrator : Integrator
@@ -82,6 +98,8 @@ class MonteCarloConfig:
         Welch hop [s]; segments are twice as long (rounded to a power of two in steps).
     trace_s : float
         Length of the time trace kept from rollout 0 after the transient [s].
+    start : Start
+        Initial state of each rollout (default stationary).
     check_stability : bool
         Refuse a timestep beyond the computed stability limit (turn off only to study
         divergence detection).
@@ -99,6 +117,7 @@ class MonteCarloConfig:
     signal_period_s: float | None = None
     welch_block_s: float = 0.125
     trace_s: float = 0.0
+    start: Start = Start.STATIONARY
     check_stability: bool = True
 
     def __post_init__(self) -> None:
@@ -214,8 +233,12 @@ def run_ensemble(spectrum: ErrorSpectrum, config: MonteCarloConfig, *,
     if config.check_stability and config.timestep_s > limit:
         raise InputError(f"--timestep {config.timestep_s:g} s exceeds the stability limit "
                          f"{limit:.4g} s of {config.integrator.value} for this model")
-    transient = (default_transient_s(system) if config.transient_s is None
-                 else float(config.transient_s))
+    if config.transient_s is not None:
+        transient = float(config.transient_s)
+    elif config.start is Start.STATIONARY:
+        transient = 0.0
+    else:
+        transient = default_transient_s(system)
     if transient >= config.duration_s:
         raise InputError(f"--duration {config.duration_s:g} s must exceed the transient "
                          f"{transient:.4g} s")
@@ -250,6 +273,11 @@ def run_ensemble(spectrum: ErrorSpectrum, config: MonteCarloConfig, *,
             signals = [realisation(spectrum, cfg, i) for i in ids]
             acc = StreamStats(len(ids), len(DOFS), block=block, timestep_s=dt)
             state = np.tile(s0, (len(ids), 1))
+            if cfg.start is Start.STATIONARY:
+                for r, sig in enumerate(signals):
+                    x0, v0 = steady_state(system, sig)
+                    state[r, 1 + gm.qpos_index] = x0
+                    state[r, 1 + m.nq + gm.qvel_index] = v0
             for c0 in range(0, n_steps, cfg.chunk_steps):
                 n = min(cfg.chunk_steps, n_steps - c0)
                 e = np.empty((len(ids), n))

@@ -17,7 +17,7 @@ from analytic.system import LinearSystem
 
 from .signals import ErrorSignal
 
-__all__ = ["line_response", "window_mean_square"]
+__all__ = ["line_response", "window_mean_square", "steady_state"]
 
 
 def line_response(system: LinearSystem, signal: ErrorSignal,
@@ -59,3 +59,15 @@ def window_mean_square(system: LinearSystem, signal: ErrorSignal, t0_s: float,
         cj = c[:, j]
         out[j] = 0.5 * np.real(cj @ dminus @ np.conj(cj) + cj @ dplus @ cj)
     return out
+
+
+def steady_state(system: LinearSystem, signal: ErrorSignal, t_s: float = 0.0) -> tuple[NDArray, NDArray]:
+    """Displacement and velocity of the stationary response at ``t_s`` (Eq. 11 order, SI).
+
+    Used to start a rollout on the stationary state of its own realisation, so no start-up
+    transient has to be simulated and thrown away.
+    """
+    H = frequency_response(system, signal.line_omega_rad_s).H
+    ph = signal.line_amplitude_m * np.exp(1j * signal.line_omega_rad_s * t_s)
+    c = H * ph[:, None]
+    return np.real(c.sum(axis=0)), np.real((1j * signal.line_omega_rad_s[:, None] * c).sum(axis=0))

@@ -21,9 +21,9 @@ from analytic.errors import InputError
 from analytic.meansquare import mean_square
 from analytic.spectra import band_limited_white, from_table
 from gearmj.model import Integrator, build_model
-from gearmj.montecarlo import (MonteCarloConfig, SimulationDiverged, realisation,
+from gearmj.montecarlo import (MonteCarloConfig, SimulationDiverged, Start, realisation,
                                rollout_forces, run_ensemble)
-from gearmj.reference import line_response
+from gearmj.reference import line_response, steady_state
 
 WHITE = band_limited_white(0.0, 200.0, sd_m=1e-6)
 # a coloured error: one-sided PSD rising then falling over 0-300 Hz (m^2/Hz)
@@ -44,7 +44,7 @@ def _exact_rollout_ms(system, spectrum, run):
 @pytest.fixture(scope="module", params=["white", "coloured"])
 def ensemble_case(request, mj_system):
     spectrum = WHITE if request.param == "white" else COLOURED
-    cfg = MonteCarloConfig(rollouts=8, duration_s=0.8, seed=11, threads=2)
+    cfg = MonteCarloConfig(rollouts=12, duration_s=0.5, seed=11, threads=2)
     run = run_ensemble(spectrum, cfg)
     return spectrum, run, _exact_rollout_ms(mj_system, spectrum, run)
 
@@ -57,7 +57,7 @@ def test_mc_agrees_with_analytic_within_interval_plus_bias(ensemble_case, mj_sys
     for name in CHECKED:
         i = mj_system.dofs.index(name)
         bias = np.mean(ms[:, i] - exact[:, i])
-        # integrator + transient bias of RK4 at 10 us is small (docs/integrator.md)
+        # integrator bias of RK4 at 10 us is small (docs/integrator.md)
         assert abs(bias) <= 2e-3 * analytic[i], name
         se = ms[:, i].std(ddof=1) / np.sqrt(R)
         assert abs(ms[:, i].mean() - analytic[i]) <= abs(bias) + 3.0 * se, name
@@ -66,10 +66,11 @@ def test_mc_agrees_with_analytic_within_interval_plus_bias(ensemble_case, mj_sys
         assert abs(exact[:, i].mean() - analytic[i]) <= 3.0 * se_exact, name
 
 
-def test_rollout_equals_plain_mj_step_loop():
+@pytest.mark.parametrize("start", list(Start))
+def test_rollout_equals_plain_mj_step_loop(start):
     """The threaded, chunked pipeline equals a Python ``mj_step`` loop bit for bit."""
     cfg = MonteCarloConfig(rollouts=2, duration_s=0.02, transient_s=0.0, seed=3,
-                           threads=2, chunk_steps=333, trace_s=0.02)
+                           threads=2, chunk_steps=333, trace_s=0.02, start=start)
     run = run_ensemble(WHITE, cfg)
     gm = build_model(timestep_s=cfg.timestep_s, integrator=cfg.integrator)
     from gearmj.extract import extract_system
@@ -81,6 +82,10 @@ def test_rollout_equals_plain_mj_step_loop():
     e, ed = sig.sample(0, run.n_steps)
     forces = rollout_forces(gm, J, system.k_t, system.c_t, e[None], ed[None])[0]
     d = mujoco.MjData(gm.model)
+    if start is Start.STATIONARY:
+        x0, v0 = steady_state(system, sig)
+        d.qpos[gm.qpos_index] = x0
+        d.qvel[gm.qvel_index] = v0
     ref = np.empty((run.n_steps, 6))
     for n in range(run.n_steps):
         d.qfrc_applied[:] = forces[n]

@@ -1,0 +1,32 @@
+"""``gearmj report``: the validation report comparing both methods (see ``reports/``)."""
+
+from __future__ import annotations
+
+import argparse
+
+from .cli_options import params_from
+
+__all__ = ["register"]
+
+
+def register(sub) -> None:
+    """Add ``gearmj report``."""
+    p = sub.add_parser("report", help="validation report: every table and figure of the paper")
+    p.add_argument("--quick", action="store_true", help="fewer, shorter rollouts (< 3 min)")
+    p.add_argument("--out", default="reports/out", metavar="DIR", help="output folder")
+    p.add_argument("--seed", type=int, default=2024, help="root seed (>= 0)")
+    p.add_argument("--set", dest="assignments", action="append", default=[],
+                   metavar="NAME=VALUE", help="override one parameter (SI units)")
+    p.add_argument("--params", dest="params_file", metavar="FILE.toml")
+    p.set_defaults(run=_report)
+
+
+def _report(args: argparse.Namespace) -> int:
+    from analytic.errors import InputError
+    from reports.build import build_report
+
+    if args.seed < 0:
+        raise InputError(f"--seed {args.seed}: must be >= 0")
+    out = build_report(args.out, quick=args.quick, params=params_from(args), seed=args.seed)
+    print(out.html)
+    return 0

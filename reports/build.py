@@ -1,0 +1,95 @@
+"""``gearmj report``: compute every section, then write results.json, figures and HTML."""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime as _dt
+import json
+import time
+from pathlib import Path
+
+import mujoco
+
+from analytic.params import GearParams
+from gearmj.output import atomic_write_bytes, atomic_write_text, jsonable
+
+from . import figures, html, sections
+from .cases import FULL, QUICK, log
+
+__all__ = ["ReportOutput", "build_report"]
+
+
+@dataclasses.dataclass(frozen=True)
+class ReportOutput:
+    """Paths written by :func:`build_report`."""
+
+    html: Path
+    results: Path
+    figures: tuple[Path, ...]
+    wall_s: float
+
+
+def build_report(out_dir: str | Path = "reports/out", *, quick: bool = False,
+                 params: GearParams | None = None, seed: int = 2024) -> ReportOutput:
+    """Run the validation study and write the report into ``out_dir``.
+
+    Parameters
+    ----------
+    out_dir : path
+        Output folder (created).
+    quick : bool
+        Fewer and shorter rollouts (every section still present).
+    params : GearParams, optional
+        Parameters (Table 1 by default).
+    seed : int
+        Root seed of every Monte Carlo case.
+    """
+    t0 = time.perf_counter()
+    p = params or GearParams()
+    size = QUICK if quick else FULL
+    ref = sections.load_reference()
+    log(f"{size.name} mode; writing to {out_dir}")
+    r: dict = {"table1": sections.table1(p, ref), "table2": sections.table2(p, ref),
+               "frf": sections.frf(p)}
+    log("Table 2 and FRFs done")
+    r["fig4"] = sections.fig4(p, size, seed)
+    r["table3"], extra = sections.table3(p, size, seed, ref)
+    pt1 = extra["runs"][(1.0, "two-sided")][0]
+    r["fig6a"] = {k: v for k, v in extra["fig6"].items() if k != "traces"}
+    r["fig6b"] = extra["fig6"]["traces"]
+    r["convergence"] = sections.convergence(pt1)
+    r["parameter_studies"] = sections.parameter_studies(p, size, seed)
+    r["claims"] = r["parameter_studies"]["claims"]
+    peak = max(zip(r["fig6a"]["mc_psd"], r["fig6a"]["f_hz"]))[1]
+    r["claims"]["fig6a"] = {
+        "passed": abs(peak - 80.7) < 10.0,
+        "evidence": (f"largest MC Welch peak of y1 at {peak:.1f} Hz (first non-zero natural "
+                     "frequency 80.7 Hz). The 870 Hz mesh line needs the time-varying mesh "
+                     "stiffness, which this constant-stiffness model does not carry.")}
+    r["reference_claims"] = ref["qualitative_claims"]
+    r["timing"] = sections.timing(p, pt1)
+    r["quality"] = sections.quality(p)
+    rows = {(x["error_sd_um"], x["psd_reading"]): x for x in r["table3"]["rows"]}
+    r["summary"] = {
+        "table2_max_diff_hz": r["table2"]["max_abs_diff_vs_paper_hz"],
+        "fig4_max_abs_z": r["fig4"]["max_abs_z"],
+        "y1_um_two_sided": rows[(1.0, "two-sided")]["analytic_sd_um"],
+        "y1_um_paper_reading": rows[(1.0, "paper")]["analytic_sd_um"],
+        "analytic_s": r["timing"]["analytic_one_case_s"], "mc_s": r["timing"]["mc_case_s"],
+        "speedup": r["timing"]["speedup"]}
+    wall = time.perf_counter() - t0
+    r["meta"] = {"mode": size.name, "seed": seed, "wall_s": wall, "mujoco": mujoco.__version__,
+                 "generated": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+                 "sizes": dataclasses.asdict(size)}
+    log("drawing figures")
+    figs = figures.render_all(r, extra)
+    out = Path(out_dir)
+    paths = []
+    for name, data in figs.items():
+        atomic_write_bytes(out / name, data)
+        paths.append(out / name)
+    atomic_write_text(out / "results.json", json.dumps(jsonable(r), indent=1, allow_nan=False))
+    atomic_write_text(out / "report.html", html.render(r, figs))
+    log(f"done in {time.perf_counter() - t0:.0f} s: {out / 'report.html'}")
+    return ReportOutput(out / "report.html", out / "results.json", tuple(paths),
+                        time.perf_counter() - t0)

@@ -1,0 +1,110 @@
+"""Report sizing (full / quick) and the one Monte Carlo spot-check primitive.
+
+Every spot check is a pure function of (parameters, spectrum, size, seed), so the report's
+sweep points could run anywhere (threads today, a cluster later) with the same numbers.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+
+import numpy as np
+
+from analytic.meansquare import mean_square
+from analytic.params import GearParams
+from analytic.spectra import ErrorSpectrum
+from gearmj.extract import extract_system
+from gearmj.integrator import DEFAULT_TIMESTEP_S, stability_limit_s
+from gearmj.model import Integrator, build_model
+from gearmj.montecarlo import MonteCarloConfig, MonteCarloRun, run_ensemble
+
+__all__ = ["ReportSize", "FULL", "QUICK", "McPoint", "mc_point", "case_seed", "log"]
+
+
+@dataclasses.dataclass(frozen=True)
+class ReportSize:
+    """Ensemble sizes of one report mode (durations in seconds)."""
+
+    name: str
+    fig4_points: int
+    fig4_rollouts: int
+    fig4_duration_s: float
+    table3_rollouts: int
+    table3_duration_s: float
+    spot_rollouts: int
+    spot_duration_s: float
+    trace_s: float = 0.1
+
+
+FULL = ReportSize("full", fig4_points=6, fig4_rollouts=24, fig4_duration_s=1.0,
+                  table3_rollouts=32, table3_duration_s=2.0,
+                  spot_rollouts=8, spot_duration_s=1.0)
+QUICK = ReportSize("quick", fig4_points=4, fig4_rollouts=16, fig4_duration_s=0.3,
+                   table3_rollouts=8, table3_duration_s=0.5,
+                   spot_rollouts=4, spot_duration_s=0.3)
+
+
+def log(message: str) -> None:
+    """Progress line on stderr."""
+    print(f"gearmj report: {message}", file=sys.stderr, flush=True)
+
+
+def case_seed(root: int, *key: int) -> int:
+    """A reproducible per-case seed derived from the root seed and a case key."""
+    return int(np.random.SeedSequence([root, *key]).generate_state(1)[0])
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class McPoint:
+    """One Monte Carlo check against the analytic method (y1 unless stated).
+
+    Attributes
+    ----------
+    analytic_rms, mc_rms, ci95_lo, ci95_hi : float
+        RMS values [m] and the MC 95 % interval.
+    z : float
+        ``(MC - analytic) / SE`` of the mean square.
+    run : MonteCarloRun
+        The raw run (for PSDs, traces, convergence).
+    analytic_ms : ndarray, shape (6,)
+        Analytic mean squares of all DOFs.
+    """
+
+    analytic_rms: float
+    mc_rms: float
+    ci95_lo: float
+    ci95_hi: float
+    z: float
+    run: MonteCarloRun
+    analytic_ms: np.ndarray
+
+    def as_dict(self) -> dict:
+        return {"analytic_rms": self.analytic_rms, "mc_rms": self.mc_rms,
+                "mc_ci95_lo": self.ci95_lo, "mc_ci95_hi": self.ci95_hi, "z": self.z,
+                "rollouts": self.run.completed, "duration_s": self.run.config.duration_s,
+                "timestep_s": self.run.config.timestep_s, "mc_wall_s": self.run.elapsed_s}
+
+
+def mc_point(params: GearParams, spectrum: ErrorSpectrum, *, rollouts: int, duration_s: float,
+             seed: int, dof: str = "y1", trace_s: float = 0.0) -> McPoint:
+    """Run one ensemble for ``params`` and compare ``dof`` with the analytic RMS.
+
+    The timestep is the default 10 us, or 80 % of the RK4 stability limit if that is smaller
+    (stiff parameter sets raise the highest natural frequency).
+    """
+    gm = build_model(params)
+    system = extract_system(gm)
+    dt = min(DEFAULT_TIMESTEP_S, 0.8 * stability_limit_s(gm, system, Integrator.RK4))
+    cfg = MonteCarloConfig(rollouts=rollouts, duration_s=duration_s, timestep_s=dt, seed=seed,
+                           trace_s=trace_s)
+    run = run_ensemble(spectrum, cfg, model=gm)
+    an = mean_square(system, spectrum).mean_square
+    i = system.dofs.index(dof)
+    ms = run.stats.mean_square[:, i]
+    from gearmj.stats import t_interval
+
+    m, lo, hi = t_interval(ms[:, None])
+    se = ms.std(ddof=1) / np.sqrt(ms.size)
+    return McPoint(float(np.sqrt(an[i])), float(np.sqrt(m[0])), float(np.sqrt(max(lo[0], 0))),
+                   float(np.sqrt(max(hi[0], 0))), float((m[0] - an[i]) / se), run, an)

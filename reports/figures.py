@@ -1,0 +1,153 @@
+"""Figures of the report, drawn only from the section data (PNG bytes)."""
+
+from __future__ import annotations
+
+import io
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+__all__ = ["render_all"]
+
+UM = 1e6
+
+
+def _png(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.tight_layout()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def frf(d: dict) -> bytes:
+    fig, ax = plt.subplots(figsize=(7.5, 4))
+    ax.loglog(d["f_hz"], d["abs_H_y1"], label="|H| y1 (driving bearing)")
+    ax.loglog(d["f_hz"], d["abs_H_y2"], label="|H| y2 (driven bearing)")
+    for f in d["natural_frequencies_hz"][1:]:
+        ax.axvline(f, color="0.6", ls=":", lw=1)
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("|Y / E| [m/m]")
+    ax.set_title("Error-to-bearing FRFs; dotted: natural frequencies")
+    ax.legend()
+    ax.grid(True, which="both", alpha=0.3)
+    return _png(fig)
+
+
+def _mc_errorbars(ax, pts, scale=UM):
+    x = np.array([p["value"] for p in pts])
+    y = np.array([p["mc_rms"] for p in pts]) * scale
+    lo = np.array([p["mc_ci95_lo"] for p in pts]) * scale
+    hi = np.array([p["mc_ci95_hi"] for p in pts]) * scale
+    ax.errorbar(x, y, yerr=[y - lo, hi - y], fmt="o", color="C3", capsize=3,
+                label="MuJoCo MC (95 % CI)")
+
+
+def fig4(d: dict) -> bytes:
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    for ax, name, unit, logx in zip(axes, ("c_y1", "k_y1"), ("N s/m", "N/m"), (False, True)):
+        c = d["curves"][name]
+        ax.plot(c["values"], np.array(c["rms_y1"]) * 1e3, label="analytic (Eq. 17)")
+        pts = [p for p in d["points"] if p["param"] == name]
+        _mc_errorbars(ax, pts, scale=1e3)
+        if logx:
+            ax.set_xscale("log")
+        ax.set_xlabel(f"{name} [{unit}]")
+        ax.set_ylabel("RMS of y1 [mm]")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend()
+    fig.suptitle("Fig. 4 analogue: PSD 1e-6 m^2/(rad/s), 0-200 Hz")
+    return _png(fig)
+
+
+def fig6a(d: dict) -> bytes:
+    fig, ax = plt.subplots(figsize=(7.5, 4))
+    f = np.asarray(d["f_hz"])
+    ax.fill_between(f, np.maximum(d["mc_lo"], 1e-40), d["mc_hi"], color="C3", alpha=0.25,
+                    label="MC 95 % band")
+    ax.semilogy(f, d["mc_psd"], color="C3", lw=1, label="MC Welch PSD of y1")
+    ax.semilogy(f, d["analytic_psd"], color="k", lw=1.2, ls="--", label="analytic |H|^2 S")
+    ax.set_xlim(0, f.max())
+    ax.set_ylim(max(np.max(d["analytic_psd"]) * 1e-8, 1e-40), np.max(d["mc_hi"]) * 3)
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("PSD [m^2/(rad/s)], two-sided")
+    ax.set_title("Fig. 6a analogue: y1 spectrum, error SD 1 um, constant stiffness")
+    ax.legend()
+    ax.grid(True, alpha=0.3)
+    return _png(fig)
+
+
+def fig6b(d: dict) -> bytes:
+    fig, ax = plt.subplots(figsize=(7.5, 3.8))
+    for key, color in (("2.5", "C3"), ("1.0", "C0"), ("0.0", "k")):
+        tr = d["traces"][key]
+        ax.plot(tr["t_s"], np.array(tr["y1"]) * UM, color=color, lw=0.9, label=f"SD {key} um")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("y1 [um]")
+    ax.set_title("Fig. 6b analogue: driving-bearing displacement after the transient")
+    ax.legend()
+    ax.grid(True, alpha=0.3)
+    return _png(fig)
+
+
+def studies(d: dict) -> bytes:
+    units = {"k_y1": "N/m", "k_y2": "N/m", "c_y1": "N s/m", "c_y2": "N s/m",
+             "k_p": "N m/rad", "k_g": "N m/rad"}
+    fig, axes = plt.subplots(2, 3, figsize=(12, 6.5))
+    for ax, name in zip(axes.T.ravel(), ("k_y1", "k_y2", "c_y1", "c_y2", "k_p", "k_g")):
+        c = d["curves"][name]
+        ax.plot(c["values"], np.array(c["rms_y1"]) * UM, label="analytic")
+        _mc_errorbars(ax, [p for p in d["mc_points"] if p["param"] == name])
+        if name.startswith("k"):
+            ax.set_xscale("log")
+        ax.set_xlabel(f"{name} [{units[name]}]")
+        ax.set_ylabel("RMS y1 [um]")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle("Figs. 7-9 analogues: error SD 1 um over 0-200 Hz")
+    return _png(fig)
+
+
+def convergence(d: dict) -> bytes:
+    fig, ax = plt.subplots(figsize=(7.5, 3.8))
+    r = [x["rollouts"] for x in d["rows"]]
+    ax.fill_between(r, [x["lo"] * UM for x in d["rows"]], [x["hi"] * UM for x in d["rows"]],
+                    color="C3", alpha=0.25, label="95 % interval")
+    ax.plot(r, [x["rms"] * UM for x in d["rows"]], "o-", color="C3", ms=3, label="MC estimate")
+    ax.axhline(d["analytic_rms"] * UM, color="k", ls="--", label="analytic")
+    ax.set_xlabel("rollouts")
+    ax.set_ylabel("RMS y1 [um]")
+    ax.set_title("Convergence of the Monte Carlo estimate (SD 1 um)")
+    ax.legend()
+    ax.grid(True, alpha=0.3)
+    return _png(fig)
+
+
+def quality(d: dict) -> bytes:
+    fig, ax = plt.subplots(figsize=(7.5, 3.8))
+    cls = [c["class"] for c in d["classes"]]
+    for dof, color in (("y1", "C0"), ("y2", "C1")):
+        ax.semilogy(cls, [c["rms"][dof] * UM for c in d["classes"]], "o-", color=color,
+                    label=f"RMS {dof}")
+    q = d["question"]
+    ax.axhline(q["limit_m"] * UM, color="k", ls=":", label=f"limit {q['limit_m'] * UM:g} um on y1")
+    ax.set_xticks(cls)
+    ax.set_xlabel("ISO 1328 flank tolerance class")
+    ax.set_ylabel("bearing RMS [um]")
+    ax.set_title(d["assumption"])
+    ax.legend()
+    ax.grid(True, which="both", alpha=0.3)
+    return _png(fig)
+
+
+def render_all(results: dict, extra: dict) -> dict[str, bytes]:
+    """All figures as ``{file name: PNG bytes}``."""
+    figs = {"frf.png": frf(results["frf"]), "fig4.png": fig4(results["fig4"]),
+            "fig6a.png": fig6a(extra["fig6"]), "fig6b.png": fig6b(extra["fig6"]),
+            "parameter_studies.png": studies(results["parameter_studies"]),
+            "convergence.png": convergence(results["convergence"]),
+            "quality.png": quality(results["quality"])}
+    return figs

@@ -1,0 +1,164 @@
+"""Self-contained HTML of the report (figures inlined as base64 PNG, no network)."""
+
+from __future__ import annotations
+
+import base64
+import html
+
+__all__ = ["render"]
+
+CSS = """body{font-family:system-ui,sans-serif;max-width:1080px;margin:2em auto;padding:0 1em;
+color:#222;line-height:1.45}h1{margin-bottom:.2em}h2{border-bottom:2px solid #ccc;margin-top:2em}
+table{border-collapse:collapse;margin:.8em 0;font-size:.92em}td,th{border:1px solid #bbb;
+padding:.25em .6em;text-align:right}th{background:#eee}td.l,th.l{text-align:left}
+img{max-width:100%;border:1px solid #ddd;margin:.5em 0}.pass{color:#060;font-weight:bold}
+.fail{color:#a00;font-weight:bold}.note{background:#f6f6f0;border-left:4px solid #cc9;
+padding:.5em 1em}code{background:#f2f2f2;padding:0 .2em}"""
+
+
+def _e(x) -> str:
+    return html.escape(str(x))
+
+
+def _f(x, fmt=".4g") -> str:
+    return "-" if x is None else format(x, fmt)
+
+
+def _table(header, rows, left=1) -> str:
+    h = "".join(f"<th class='l'>{_e(c)}</th>" if i < left else f"<th>{_e(c)}</th>"
+                for i, c in enumerate(header))
+    body = "".join("<tr>" + "".join(
+        f"<td class='l'>{c}</td>" if i < left else f"<td>{c}</td>" for i, c in enumerate(r))
+        + "</tr>" for r in rows)
+    return f"<table><tr>{h}</tr>{body}</table>"
+
+
+def _img(figs: dict, name: str, alt: str) -> str:
+    data = base64.b64encode(figs[name]).decode("ascii")
+    return f"<img alt='{_e(alt)}' src='data:image/png;base64,{data}'>"
+
+
+def _verdict(ok: bool) -> str:
+    return "<span class='pass'>PASS</span>" if ok else "<span class='fail'>FAIL</span>"
+
+
+ERRATA_TEXT = [
+    ("#1", "Row 4 of Eq. 11's right-hand side carries R_b1; the moment balance of the driven "
+           "gear (Eq. 6) needs R_b2, which Eq. 12 prints. We build the force as "
+           "-(k_t e + c_t e') J, which has R_b2 there by construction."),
+    ("#2", "Eq. 12's unknowns are the transforms of the displacements, and 'omega I C' is i*omega*C."),
+    ("#3", "The model has six degrees of freedom, not eight."),
+    ("#4", "The mesh stiffness is a line-of-action spring, so its unit is N/m."),
+    ("#5", "The radii 87 and 147 mm are the pitch diameters of 29 and 49 teeth at module 3 mm; "
+           "only with these numbers as radii does Table 2 come out, so we use them as printed."),
+    ("#6", "At 1800 rpm the 29-tooth pinion meshes at 870 Hz (the text says 19 x 30 = 570 Hz)."),
+    ("#7-9", "Label slips: k_g is the output shaft stiffness, 'm' means micrometres, a variance is in um^2."),
+    ("#10", "Eq. 17 integrates a two-sided PSD over [-w1, w1], so an error of SD sigma over "
+            "0-200 Hz has S = sigma^2/(2 w1). Section 4 uses sigma^2/w1, twice the variance. "
+            "We use the two-sided convention and show the paper's reading beside it."),
+    ("#11", "326.3 N m does not balance 200 N m through the ratio 147/87; the default load is "
+            "balanced (M2 = M1 R_b2 / R_b1)."),
+    ("#12", "Table 3's constant rows (1.171, 2.927 um) cannot be reproduced from the printed "
+            "model under either reading; they are shown beside ours, nothing is tuned to them."),
+]
+
+
+def render(r: dict, figs: dict) -> str:
+    mode = r["meta"]["mode"]
+    parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>gearmj report</title>"
+             f"<style>{CSS}</style></head><body>",
+             "<h1>gearmj validation report</h1>",
+             f"<p>Analytic frequency-domain method (Eqs. 12-17) against a Monte Carlo ensemble of "
+             f"MuJoCo simulations of the same gear pair. Mode: <b>{_e(mode)}</b>; generated "
+             f"{_e(r['meta']['generated'])} in {r['meta']['wall_s']:.0f} s; root seed "
+             f"{r['meta']['seed']}; MuJoCo {_e(r['meta']['mujoco'])}.</p>"]
+    if mode == "quick":
+        parts.append("<p class='note'>Quick mode: fewer and shorter rollouts, so every Monte "
+                     "Carlo interval is wider (roughly 2-3x) than in the full report. The "
+                     "analytic numbers are identical in both modes.</p>")
+    s = r["summary"]
+    parts.append("<h2>Summary</h2>" + _table(["question", "answer"], [
+        ["Table 2 (MuJoCo-extracted) vs paper", f"max |diff| {s['table2_max_diff_hz']:.3g} Hz"],
+        ["Fig. 4 points: max |z| (MC vs analytic)", f"{s['fig4_max_abs_z']:.2f} (criterion < 3.5) "
+         + _verdict(s['fig4_max_abs_z'] < 3.5)],
+        ["y1 RMS at SD 1 um (two-sided / paper reading / paper Table 3)",
+         f"{s['y1_um_two_sided']:.3f} / {s['y1_um_paper_reading']:.3f} / 1.171 um"],
+        ["Analytic vs MC wall time, same case", f"{s['analytic_s'] * 1e3:.2f} ms vs "
+         f"{s['mc_s']:.1f} s ({s['speedup']:.3g}x)"],
+        ["Paper's qualitative claims", ", ".join(f"{k}: {'pass' if v['passed'] else 'fail'}"
+                                                 for k, v in r["claims"].items())]], left=1))
+    parts.append("<h2>Table 1: parameters</h2>" + _table(
+        ["name", "value (SI)", "unit", "paper (SI)"],
+        [[_e(x["name"]), _f(x["value"]), _e(x["unit"]), _f(x["paper"])] for x in r["table1"]["rows"]]))
+    t2 = r["table2"]
+    parts.append("<h2>Table 2: natural frequencies</h2><p>From the matrices extracted from the "
+                 "compiled MJCF model, from Eq. 11 written out from the parameters, and as "
+                 "printed. The rigid-body mode is exactly 0 by construction.</p>" + _table(
+        ["mode", "MuJoCo [Hz]", "Eq. 11 [Hz]", "paper [Hz]", "damping ratio"],
+        [[i + 1, _f(a, ".1f"), _f(b, ".1f"), _f(c, ".1f"), _f(z, ".4f")] for i, (a, b, c, z) in
+         enumerate(zip(t2["mujoco_hz"], t2["eq11_hz"], t2["paper_hz"], t2["damping_ratios"]))]))
+    parts.append("<p>Mode shapes (mass-normalised, columns = modes):</p>" + _table(
+        ["dof", *[str(i + 1) for i in range(6)]],
+        [[_e(d), *[_f(v, ".3g") for v in row]] for d, row in zip(t2["dofs"], t2["mode_shapes"])]))
+    parts.append("<h2>Frequency response</h2>" + _img(figs, "frf.png", "FRFs"))
+    f4 = r["fig4"]
+    parts.append("<h2>Fig. 4: analytic method against Monte Carlo</h2><p>Driving-bearing RMS for "
+                 "a white error of PSD 1e-6 m^2/(rad/s) over 0-200 Hz. Curves: closed-form "
+                 "Eq. 17. Points: MuJoCo ensembles with 95 % intervals (Student t between "
+                 "independent rollouts).</p>" + _img(figs, "fig4.png", "Fig 4") + _table(
+        ["param", "value", "analytic RMS [m]", "MC RMS [m]", "95 % CI [m]", "z"],
+        [[p["param"], _f(p["value"]), _f(p["analytic_rms"]), _f(p["mc_rms"]),
+          f"{p['mc_ci95_lo']:.4g} - {p['mc_ci95_hi']:.4g}", _f(p["z"], ".2f")] for p in f4["points"]]))
+    parts.append("<h2>Table 3: constant mesh stiffness</h2><p>Bearing (y1) SD for error SDs of 1 "
+                 "and 2.5 um over 0-200 Hz under both PSD readings (ERRATA #10). Under the "
+                 "two-sided convention of Eqs. 16-17 the 1 um row gives about 0.87 um; the "
+                 "paper's own Section 4 reading doubles the variance and gives about 1.23 um. The "
+                 "paper prints 1.171 um, which matches neither (ERRATA #12): its Simulink "
+                 "error generator is not described, so we report the difference instead of "
+                 "tuning to it.</p>" + _table(
+        ["error SD [um]", "reading", "analytic SD [um]", "MC SD [um]", "MC 95 % CI [um]",
+         "analytic var [um^2]", "paper SD [um]", "paper var [um^2]"],
+        [[_f(x["error_sd_um"]), x["psd_reading"], _f(x["analytic_sd_um"]), _f(x["mc_sd_um"]),
+          f"{x['mc_ci95_um'][0]:.3f} - {x['mc_ci95_um'][1]:.3f}", _f(x["analytic_variance_um2"]),
+          _f(x["paper_sd_um"]), _f(x["paper_variance_um2"])] for x in r["table3"]["rows"]]))
+    if "table3_variable" in r:
+        parts.append(r["table3_variable_html"])
+    parts.append("<h2>Fig. 6: spectrum and time traces</h2>" + _img(figs, "fig6a.png", "Fig 6a")
+                 + _img(figs, "fig6b.png", "Fig 6b"))
+    ps = r["parameter_studies"]
+    parts.append("<h2>Figs. 7-9: parameter studies</h2><p>Analytic y1 RMS (error SD 1 um, "
+                 "0-200 Hz, two-sided reading) with MuJoCo spot checks at three points each."
+                 "</p>" + _img(figs, "parameter_studies.png", "Figs 7-9") + _table(
+        ["claim", "paper says", "verdict", "evidence"],
+        [[k, _e(r["reference_claims"][k]), _verdict(v["passed"]), _e(v["evidence"])]
+         for k, v in r["claims"].items()]) + _table(
+        ["param", "value", "analytic RMS [m]", "MC RMS [m]", "95 % CI [m]", "z"],
+        [[p["param"], _f(p["value"]), _f(p["analytic_rms"]), _f(p["mc_rms"]),
+          f"{p['mc_ci95_lo']:.4g} - {p['mc_ci95_hi']:.4g}", _f(p["z"], ".2f")]
+         for p in ps["mc_points"]]))
+    parts.append("<h2>Convergence</h2>" + _img(figs, "convergence.png", "convergence"))
+    tm = r["timing"]
+    parts.append("<h2>Timing: seconds instead of hours</h2>" + _table(["what", "wall time"], [
+        ["analytic, one case (all 6 DOFs)", f"{tm['analytic_one_case_s'] * 1e3:.3f} ms"],
+        ["analytic, 1000-point sweep", f"{tm['analytic_sweep_1000_s'] * 1e3:.1f} ms"],
+        [f"MC, same case ({tm['mc_rollouts']} rollouts x {tm['mc_duration_s']} s)",
+         f"{tm['mc_case_s']:.1f} s ({tm['mc_steps_per_second']:,.0f} steps/s), CI half-width "
+         f"{100 * tm['mc_relative_ci_halfwidth']:.1f} %"],
+        ["ratio", f"{tm['speedup']:.3g}x"]]))
+    q = r["quality"]
+    qq = q["question"]
+    ans = ("no class meets it" if qq["required_class"] is None else
+           f"class {qq['required_class']} (RMS {qq['rms_at_required'] * 1e6:.3f} um, margin "
+           f"{100 * qq['margin']:.1f} %)")
+    parts.append("<h2>Vibration against ISO 1328 quality class</h2>"
+                 + _img(figs, "quality.png", "quality") +
+                 f"<p>Worked question: Table 1 gears, error band 0-200 Hz. Which is the loosest "
+                 f"class that keeps the driving-bearing RMS at or below "
+                 f"{qq['limit_m'] * 1e6:g} um? Answer: <b>{ans}</b>. Assumption: "
+                 f"{_e(q['assumption'])}. The response is linear in the error SD, so the answer "
+                 f"is exact. Under the paper's own mapping (7 -> 1 um, 9 -> 2.5 um) the step from "
+                 f"7 to 9 is 2.5x, not the ISO 2x.</p>")
+    parts.append("<h2>Where the paper is inconsistent, and what we did</h2>" + _table(
+        ["ERRATA", "resolution"], [[k, _e(v)] for k, v in ERRATA_TEXT]))
+    parts.append("</body></html>")
+    return "\n".join(parts)

@@ -1,0 +1,226 @@
+"""The report's computations, one function per section; each returns JSON-able data.
+
+Plots and HTML (``reports.figures``, ``reports.html``) only read what these return.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from analytic.frf import frequency_response
+from analytic.meansquare import mean_square, response_psd
+from analytic.modes import modes
+from analytic.params import FIELD_UNITS, GearParams
+from analytic.quality import ClassMapping, quality_table, required_class
+from analytic.spectra import PsdReading, band_limited_white
+from analytic.sweep import Spacing, sweep, sweep_values
+from analytic.system import eq11_system
+from gearmj.extract import extract_system
+from gearmj.model import build_model
+from gearmj.stats import t_interval
+
+from .cases import ReportSize, case_seed, log, mc_point
+
+__all__ = ["load_reference", "table1", "table2", "frf", "fig4", "table3", "convergence",
+           "parameter_studies", "timing", "quality"]
+
+BAND = (0.0, 200.0)
+VALIDATION = band_limited_white(*BAND, level_m2_per_rad_s=1e-6)  # Fig. 4's PSD
+STUDY_SD = 1e-6  # Figs. 7-9: SD 1 um over 0-200 Hz
+
+
+def load_reference() -> dict:
+    """The paper's numbers (shared/paper/reference.json, or the reviewed copy in tests/)."""
+    here = Path(__file__).resolve().parents[1]
+    for p in (here.parent / "shared" / "paper" / "reference.json",
+              here / "tests" / "data" / "reference.json"):
+        if p.exists():
+            return json.loads(p.read_text())
+    raise FileNotFoundError("reference.json not found")
+
+
+def table1(p: GearParams, ref: dict) -> dict:
+    paper = ref["table1_parameters"]
+    return {"rows": [{"name": n, "value": v, "unit": FIELD_UNITS[n], "paper": paper.get(n)}
+                     for n, v in p.as_dict().items()]}
+
+
+def table2(p: GearParams, ref: dict) -> dict:
+    mj = modes(extract_system(build_model(p)))
+    eq = modes(eq11_system(p))
+    return {"mujoco_hz": mj.natural_frequencies_hz.tolist(),
+            "eq11_hz": eq.natural_frequencies_hz.tolist(),
+            "paper_hz": ref["table2_natural_frequencies_hz"],
+            "damping_ratios": mj.damping_ratios.tolist(),
+            "mode_shapes": mj.mode_shapes.tolist(), "dofs": list(mj.dofs),
+            "max_abs_diff_vs_paper_hz": float(np.max(np.abs(
+                mj.natural_frequencies_hz - np.asarray(ref["table2_natural_frequencies_hz"]))))}
+
+
+def frf(p: GearParams) -> dict:
+    system = extract_system(build_model(p))
+    f = np.geomspace(1.0, 5e4, 1500)
+    fr = frequency_response(system, 2 * np.pi * f)
+    return {"f_hz": f.tolist(), "abs_H_y1": np.abs(fr.dof("y1")).tolist(),
+            "abs_H_y2": np.abs(fr.dof("y2")).tolist(),
+            "natural_frequencies_hz": modes(system).natural_frequencies_hz.tolist()}
+
+
+def fig4(p: GearParams, size: ReportSize, seed: int) -> dict:
+    """Driving-bearing RMS against k_y1 and c_y1 at the validation PSD: curve + MC points."""
+    out: dict = {"psd_m2_per_rad_s": 1e-6, "band_hz": list(BAND), "curves": {}, "points": []}
+    specs = {"k_y1": (1e6, 1e8, Spacing.LOG), "c_y1": (1000.0, 16000.0, Spacing.LINEAR)}
+    for k, (name, (a, b, spacing)) in enumerate(specs.items()):
+        curve = sweep(p, name, sweep_values(a, b, 200, spacing=spacing), VALIDATION)
+        out["curves"][name] = {"values": curve.values.tolist(), "rms_y1": curve.rms_of("y1").tolist()}
+        for j, v in enumerate(sweep_values(a, b, size.fig4_points, spacing=spacing)):
+            log(f"Fig. 4: {name} = {v:.4g} (MC {size.fig4_rollouts} x {size.fig4_duration_s} s)")
+            pt = mc_point(p.replace(**{name: float(v)}), VALIDATION, rollouts=size.fig4_rollouts,
+                          duration_s=size.fig4_duration_s, seed=case_seed(seed, 4, k, j))
+            out["points"].append({"param": name, "value": float(v), **pt.as_dict()})
+    out["max_abs_z"] = max(abs(q["z"]) for q in out["points"])
+    return out
+
+
+def table3(p: GearParams, size: ReportSize, seed: int, ref: dict) -> tuple[dict, dict]:
+    """Constant-stiffness rows: SD 1 and 2.5 um under both PSD readings (ERRATA #10, #12)."""
+    system = extract_system(build_model(p))
+    paper = {r["error_sd_um"]: r for r in ref["table3"] if r["mesh_stiffness"] == "constant"}
+    rows, runs = [], {}
+    for k, sd_um in enumerate((1.0, 2.5)):
+        for reading in (PsdReading.TWO_SIDED, PsdReading.PAPER):
+            spec = band_limited_white(*BAND, sd_m=sd_um * 1e-6, reading=reading)
+            log(f"Table 3: SD {sd_um} um, {reading.value} reading "
+                f"(MC {size.table3_rollouts} x {size.table3_duration_s} s)")
+            pt = mc_point(p, spec, rollouts=size.table3_rollouts,
+                          duration_s=size.table3_duration_s, seed=case_seed(seed, 3, k, len(rows)),
+                          trace_s=size.trace_s)
+            runs[(sd_um, reading.value)] = (pt, spec)
+            rows.append({"mesh_stiffness": "constant", "error_sd_um": sd_um,
+                         "psd_reading": reading.value, "analytic_sd_um": pt.analytic_rms * 1e6,
+                         "mc_sd_um": pt.mc_rms * 1e6, "mc_ci95_um": [pt.ci95_lo * 1e6, pt.ci95_hi * 1e6],
+                         "analytic_variance_um2": pt.analytic_rms ** 2 * 1e12,
+                         "z": pt.z, "paper_sd_um": paper[sd_um]["bearing_sd_um"],
+                         "paper_variance_um2": paper[sd_um]["bearing_variance_um2"]})
+    # Fig. 6a: Welch PSD of y1 over the analytic |H|^2 S (SD 1 um, two-sided reading)
+    pt, spec = runs[(1.0, "two-sided")]
+    st = pt.run.stats
+    f = st.psd_freq_hz
+    keep = (f > 0) & (f <= 1500)
+    psd, lo, hi = t_interval(st.psd_m2_per_rad_s[:, keep, 0])
+    analytic_psd = response_psd(system, spec, 2 * np.pi * f[keep])[:, 0]
+    fig6 = {"f_hz": f[keep].tolist(), "mc_psd": psd.tolist(), "mc_lo": lo.tolist(),
+            "mc_hi": hi.tolist(), "analytic_psd": analytic_psd.tolist(),
+            "convention": "two-sided per rad/s",
+            "traces": {"0.0": {"t_s": pt.run.trace_t_s.tolist(),
+                               "y1": [0.0] * len(pt.run.trace_t_s)}}}
+    for sd_um in (1.0, 2.5):
+        r = runs[(sd_um, "two-sided")][0].run
+        fig6["traces"][str(sd_um)] = {"t_s": r.trace_t_s.tolist(), "y1": r.trace[:, 0].tolist()}
+    fig6["traces"]["0.0"]["note"] = ("constant stiffness and no error: the linear model is "
+                                     "at rest (no excitation), so the trace is zero")
+    return {"rows": rows}, {"fig6": fig6, "runs": runs}
+
+
+def convergence(pt) -> dict:
+    """Cumulative MC estimate of the y1 RMS against the number of rollouts, with its band."""
+    ms = pt.run.stats.mean_square[:, 0]
+    rows = []
+    for r in range(2, ms.size + 1):
+        m, lo, hi = t_interval(ms[:r, None])
+        rows.append({"rollouts": r, "rms": float(np.sqrt(m[0])),
+                     "lo": float(np.sqrt(max(lo[0], 0))), "hi": float(np.sqrt(hi[0]))})
+    return {"analytic_rms": pt.analytic_rms, "rows": rows}
+
+
+def _trend(values, rms, sign: int) -> tuple[float, str]:
+    """Share of the sweep steps moving in direction ``sign``, and where the sense changes."""
+    x, y = np.asarray(values), np.asarray(rms)
+    d = np.sign(np.diff(y))
+    share = float(np.mean(d == sign))
+    turns = [f"{x[i + 1]:.3g}" for i in range(d.size - 1) if d[i] != d[i + 1] and d[i + 1] != 0]
+    where = f"; the sense changes at {', '.join(turns)}" if turns else "; no change of sense"
+    return share, f"{100 * share:.0f} % of steps {'rising' if sign > 0 else 'falling'}{where}"
+
+
+def _claims(curves: dict) -> dict:
+    """The paper's qualitative claims as pass/fail over our sweep ranges.
+
+    A "raises"/"lowers" claim passes when at least 90 % of the sweep steps move that way; the
+    "can lower or raise" claim passes when both senses occur; "not sensitive over most of the
+    range" passes when ``|d ln rms / d ln k| < 0.1`` on more than half of the log range.
+    """
+    out = {}
+    d = np.sign(np.diff(curves["k_y1"]["rms_y1"]))
+    both = bool(np.any(d > 0) and np.any(d < 0))
+    share2, text2 = _trend(curves["k_y2"]["values"], curves["k_y2"]["rms_y1"], +1)
+    _, text1 = _trend(curves["k_y1"]["values"], curves["k_y1"]["rms_y1"], +1)
+    out["fig7"] = {"passed": both and share2 >= 0.9,
+                   "evidence": f"k_y1: {text1}. k_y2: {text2}."}
+    res = [_trend(curves[n]["values"], curves[n]["rms_y1"], -1) for n in ("c_y1", "c_y2")]
+    out["fig8"] = {"passed": all(sh >= 0.9 for sh, _ in res),
+                   "evidence": f"c_y1: {res[0][1]}. c_y2: {res[1][1]}."}
+    frac = {}
+    for name in ("k_p", "k_g"):
+        x = np.log(np.asarray(curves[name]["values"]))
+        y = np.log(np.asarray(curves[name]["rms_y1"]))
+        frac[name] = float(np.mean(np.abs(np.gradient(y, x)) < 0.1))
+    out["fig9"] = {"passed": all(v > 0.5 for v in frac.values()),
+                   "evidence": ("share of the log range where |d ln rms / d ln k| < 0.1: "
+                                + ", ".join(f"{k} {100 * v:.0f} %" for k, v in frac.items())
+                                + " (criterion: more than 50 %)")}
+    return out
+
+
+def parameter_studies(p: GearParams, size: ReportSize, seed: int) -> dict:
+    """Figs. 7-9: analytic y1 RMS against six parameters (SD 1 um), MC checks at 3 points."""
+    spec = band_limited_white(*BAND, sd_m=STUDY_SD)
+    ranges = {"k_y1": (1e6, 1e9, Spacing.LOG), "k_y2": (1e6, 1e9, Spacing.LOG),
+              "c_y1": (500.0, 20000.0, Spacing.LINEAR), "c_y2": (500.0, 20000.0, Spacing.LINEAR),
+              "k_p": (1e6, 1e8, Spacing.LOG), "k_g": (1e6, 1e8, Spacing.LOG)}
+    curves, spots = {}, []
+    for k, (name, (a, b, spacing)) in enumerate(ranges.items()):
+        res = sweep(p, name, sweep_values(a, b, 300, spacing=spacing), spec)
+        curves[name] = {"values": res.values.tolist(), "rms_y1": res.rms_of("y1").tolist(),
+                        "elapsed_s": res.elapsed_s}
+        for j, v in enumerate(sweep_values(a, b, 3, spacing=spacing)):
+            log(f"Figs. 7-9: {name} = {v:.4g} (MC {size.spot_rollouts} x {size.spot_duration_s} s)")
+            pt = mc_point(p.replace(**{name: float(v)}), spec, rollouts=size.spot_rollouts,
+                          duration_s=size.spot_duration_s, seed=case_seed(seed, 7, k, j))
+            spots.append({"param": name, "value": float(v), **pt.as_dict()})
+    return {"error_sd_m": STUDY_SD, "band_hz": list(BAND), "curves": curves, "mc_points": spots,
+            "claims": _claims(curves)}
+
+
+def timing(p: GearParams, pt) -> dict:
+    """Analytic against MC wall time for the same case (Table 3, SD 1 um, two-sided)."""
+    system = extract_system(build_model(p))
+    spec = band_limited_white(*BAND, sd_m=1e-6)
+    reps = 200
+    t0 = time.perf_counter()
+    for _ in range(reps):
+        mean_square(system, spec)
+    analytic_s = (time.perf_counter() - t0) / reps
+    res = sweep(p, "k_y1", sweep_values(1e6, 1e9, 1000, spacing=Spacing.LOG), spec)
+    return {"analytic_one_case_s": analytic_s, "analytic_sweep_1000_s": res.elapsed_s,
+            "mc_case_s": pt.run.elapsed_s, "mc_rollouts": pt.run.completed,
+            "mc_duration_s": pt.run.config.duration_s, "mc_steps_per_second": pt.run.steps_per_second,
+            "mc_relative_ci_halfwidth": (pt.ci95_hi - pt.ci95_lo) / 2 / pt.mc_rms,
+            "speedup": pt.run.elapsed_s / analytic_s}
+
+
+def quality(p: GearParams, *, limit_m: float = 1.0e-6) -> dict:
+    """Vibration against ISO 1328 class (iso-step mapping) and a worked design question."""
+    system = extract_system(build_model(p))
+    mapping = ClassMapping()
+    table = quality_table(system, p, mapping=mapping, band_hz=BAND)
+    ans = required_class(table, dof="y1", limit=limit_m)
+    return {"assumption": mapping.describe(), "band_hz": list(BAND),
+            "classes": [{"class": r.quality_class, "error_sd": r.error_sd_m, "rms": r.rms}
+                        for r in table.rows],
+            "question": {"dof": "y1", "limit_m": limit_m, "required_class": ans.required_class,
+                         "rms_at_required": ans.rms_at_required, "margin": ans.margin}}
