@@ -19,7 +19,11 @@
 -->
 <mujoco model="gear_pair">
   <compiler angle="radian" autolimits="true"/>
-  <option gravity="0 0 0" timestep="1e-5" integrator="RK4"/>
+  <option gravity="0 0 0" timestep="1e-5" integrator="RK4">
+    <!-- no contacts, limits or equality constraints exist: skip those pipeline stages -->
+    <flag constraint="disable" contact="disable" equality="disable" limit="disable"
+          frictionloss="disable" warmstart="disable" midphase="disable" filterparent="disable"/>
+  </option>
 
   <worldbody>
     <body name="motor" pos="-0.4 0 0">
