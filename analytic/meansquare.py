@@ -32,7 +32,9 @@ from .system import LinearSystem
 __all__ = ["MeanSquareResult", "mean_square", "mean_square_unbounded_white", "response_psd",
            "mean_square_batch"]
 
-#: eigenvector conditioning above which the closed form is not trusted (near-defective)
+#: relative error bound above which the closed form hands over to quadrature
+MAX_BOUND = 1e-10
+#: eigenvector conditioning above which the eigen-decomposition is not trusted (defective)
 MAX_CONDITION = 1e8
 
 
@@ -78,8 +80,20 @@ def _beta(pr: PoleResidue) -> NDArray[np.complex128]:
     return alpha + D[..., None] * g
 
 
-def _closed_form(pr: PoleResidue, spectrum: PiecewiseLinearSpectrum) -> NDArray[np.float64]:
-    """Exact ``2 integral_{w0}^{wn} |H|^2 S dw`` for stacks; shape (B, ndof)."""
+def _closed_form(pr: PoleResidue,
+                 spectrum: PiecewiseLinearSpectrum) -> tuple[NDArray, NDArray]:
+    """Exact ``2 integral_{w0}^{wn} |H|^2 S dw`` for stacks, and its round-off bound.
+
+    Returns
+    -------
+    mean_square : ndarray, shape (B, ndof)
+    bound : ndarray, shape (B, ndof)
+        Relative round-off bound ``16 eps (1 / zeta_min + sum|terms| / |result|)``: the
+        ``eps / zeta`` relative error of a pole's real part, and the cancellation between
+        the partial-fraction terms (large when the in-band response is a small difference of
+        resonant terms, e.g. a bearing DOF below 1 Hz, or when the eigenvectors are nearly
+        defective, which inflates the residues).  Infinite when ``cond(V) > MAX_CONDITION``.
+    """
     w, s = spectrum.omega_rad_s, spectrum.s_m2_per_rad_s
     a, b = w[:-1], w[1:]
     c1 = (s[1:] - s[:-1]) / (b - a)
@@ -90,7 +104,13 @@ def _closed_form(pr: PoleResidue, spectrum: PiecewiseLinearSpectrum) -> NDArray[
     integral = -1j * (c1 * (b - a) + (c0 + c1 * p[..., None]) * L).sum(axis=-1)  # (B, m)
     flat = float(np.sum(0.5 * (s[1:] + s[:-1]) * (b - a)))
     half = pr.direct ** 2 * flat + 2.0 * np.real(np.einsum("boj,bj->bo", beta, integral))
-    return 2.0 * half
+    scale = pr.direct ** 2 * flat + 2.0 * np.einsum("boj,bj->bo", np.abs(beta), np.abs(integral))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cancel = np.where(scale > 0, scale / np.abs(half), 0.0)
+    zeta = -pr.poles.real / np.abs(pr.poles)
+    bound = 16 * np.finfo(float).eps * (1.0 / zeta.min(axis=1)[:, None] + cancel)
+    bound[pr.condition > MAX_CONDITION] = np.inf
+    return 2.0 * half, bound
 
 
 def mean_square_batch(M: NDArray, C: NDArray, K: NDArray, J: NDArray, k_t: NDArray,
@@ -101,12 +121,12 @@ def mean_square_batch(M: NDArray, C: NDArray, K: NDArray, J: NDArray, k_t: NDArr
     Returns
     -------
     mean_square : ndarray, shape (B, ndof)
-    condition : ndarray, shape (B,)
-        Eigenvector conditioning; entries above ``MAX_CONDITION`` should be recomputed by
-        quadrature (:func:`mean_square` does this automatically).
+    bound : ndarray, shape (B, ndof)
+        Relative error bound of each value; entries above ``MAX_BOUND`` should be recomputed
+        by quadrature (:func:`mean_square` and the sweep do this automatically).
     """
     pr = pole_residue(M, C, K, J, k_t, c_t, quantity=quantity)
-    return _closed_form(pr, spectrum), pr.condition
+    return _closed_form(pr, spectrum)
 
 
 def _breakpoints(system: LinearSystem, lo: float, hi: float,
@@ -161,13 +181,12 @@ def mean_square(system: LinearSystem, spectrum: ErrorSpectrum, *,
         ms, err = _quadrature(system, spectrum, quantity)
         return MeanSquareResult(system.dofs, ms, quantity, "quadrature", err)
     if isinstance(spectrum, PiecewiseLinearSpectrum):
-        ms, cond = mean_square_batch(system.M[None], system.C[None], system.K[None],
-                                     system.J[None], np.array([system.k_t]),
-                                     np.array([system.c_t]), spectrum, quantity=quantity)
-        if cond[0] <= MAX_CONDITION:
-            bound = float(cond[0]) * 64 * np.finfo(float).eps
+        ms, bound = mean_square_batch(system.M[None], system.C[None], system.K[None],
+                                      system.J[None], np.array([system.k_t]),
+                                      np.array([system.c_t]), spectrum, quantity=quantity)
+        if np.all(bound[0] <= MAX_BOUND):
             return MeanSquareResult(system.dofs, np.maximum(ms[0], 0.0), quantity,
-                                    "closed-form", bound)
+                                    "closed-form", float(bound[0].max()))
     ms, err = _quadrature(system, spectrum, quantity)
     return MeanSquareResult(system.dofs, ms, quantity, "quadrature", err)
 
@@ -181,8 +200,16 @@ def mean_square_unbounded_white(system: LinearSystem, level_m2_per_rad_s: float)
         raise InputError(f"PSD level {level_m2_per_rad_s!r} must be finite and >= 0")
     pr = pole_residue(system.M[None], system.C[None], system.K[None], system.J[None],
                       np.array([system.k_t]), np.array([system.c_t]))
-    ms = 2 * np.pi * level_m2_per_rad_s * np.real(_beta(pr).sum(axis=-1))[0]
-    bound = float(pr.condition[0]) * 64 * np.finfo(float).eps
+    beta = _beta(pr)
+    total = np.real(beta.sum(axis=-1))[0]
+    ms = 2 * np.pi * level_m2_per_rad_s * total
+    zeta = -pr.poles.real / np.abs(pr.poles)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cancel = np.where(total != 0, np.abs(beta[0]).sum(axis=-1) / np.abs(total), 0.0)
+    bound = float(16 * np.finfo(float).eps * (1.0 / zeta.min() + cancel.max()))
+    if pr.condition[0] > MAX_CONDITION:
+        raise InputError("the system is nearly defective (repeated poles): Eq. 16's closed "
+                         "form is not reliable; use a band-limited spectrum")
     return MeanSquareResult(system.dofs, ms, Quantity.DISPLACEMENT, "closed-form", bound)
 
 

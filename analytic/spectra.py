@@ -198,6 +198,8 @@ class CallableSpectrum(ErrorSpectrum):
         return float(val)
 
     def scaled(self, factor: float) -> "CallableSpectrum":
+        if not (math.isfinite(factor) and factor >= 0):
+            raise InputError(f"scale factor {factor!r} must be finite and >= 0")
         return dataclasses.replace(self, factor=self.factor * factor)
 
 

@@ -3,7 +3,7 @@
 All points are assembled as one stack of Eq. 11 systems (:func:`analytic.system.eq11_batch`,
 which the tests hold equal to the MJCF extraction to 1e-12 for random parameter sets) and
 integrated in closed form at once.  Points whose eigenvectors are ill-conditioned
-(near-defective damping) are recomputed one by one through :func:`mean_square`.
+or whose closed form cancels badly are recomputed one by one through :func:`mean_square`.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from .errors import InputError
 from .frf import Quantity
-from .meansquare import MAX_CONDITION, mean_square, mean_square_batch
+from .meansquare import MAX_BOUND, mean_square, mean_square_batch
 from .params import GearParams
 from .spectra import ErrorSpectrum, PiecewiseLinearSpectrum
 from .system import DOFS, LinearSystem, eq11_batch
@@ -71,7 +71,8 @@ class SweepResult:
 def sweep_values(start: float, stop: float, num: int, *,
                  spacing: Spacing = Spacing.LINEAR) -> NDArray[np.float64]:
     """Sweep values, checked: ``num >= 1``; log spacing needs positive ends."""
-    if isinstance(num, bool) or int(num) != num or num < 1:
+    if (isinstance(num, bool) or not isinstance(num, (int, float, np.integer, np.floating))
+            or not np.isfinite(num) or int(num) != num or num < 1):
         raise InputError(f"--num {num!r}: must be a whole number >= 1")
     if not (np.isfinite(start) and np.isfinite(stop)):
         raise InputError("sweep ends must be finite")
@@ -103,6 +104,10 @@ def sweep(base: GearParams, param: str, values: NDArray, spectrum: ErrorSpectrum
         raise InputError(f"{param!r} does not enter the linear model; sweep one of "
                          + ", ".join(n for n in GearParams.names() if n not in _NON_SWEEPABLE))
     vals = np.asarray(values, float)
+    if vals.ndim != 1 or vals.size == 0:
+        raise InputError(f"sweep of {param!r} needs a non-empty 1-D array of values")
+    if not np.all(np.isfinite(vals)):
+        raise InputError(f"sweep of {param!r}: every value must be finite")
     for v in (vals.min(), vals.max()):
         base.replace(**{param: float(v)})  # validation of the range ends
     start = time.perf_counter()
@@ -110,9 +115,9 @@ def sweep(base: GearParams, param: str, values: NDArray, spectrum: ErrorSpectrum
     arrays[param] = vals
     M, C, K, J = eq11_batch(arrays)
     if isinstance(spectrum, PiecewiseLinearSpectrum):
-        ms, cond = mean_square_batch(M, C, K, J, arrays["k_t"], arrays["c_t"], spectrum,
-                                     quantity=quantity)
-        redo = np.flatnonzero(cond > MAX_CONDITION)
+        ms, bound = mean_square_batch(M, C, K, J, arrays["k_t"], arrays["c_t"], spectrum,
+                                      quantity=quantity)
+        redo = np.flatnonzero(np.any(bound > MAX_BOUND, axis=1))
         ms = np.maximum(ms, 0.0)
     else:
         ms = np.zeros((vals.size, len(DOFS)))

@@ -2,25 +2,40 @@
 
 Run from the repository root::
 
-    python benchmarks/integrator_study.py            # full study (a few minutes on 2 cores)
-    python benchmarks/integrator_study.py --quick    # small grid, for debugging
+    python benchmarks/integrator_study.py            # full study (about 4-6 min on 2 cores)
+    python benchmarks/integrator_study.py --quick    # small grid, for debugging (< 1 min)
 
-For every (integrator, timestep) pair the script runs :func:`gearmj.montecarlo.run_ensemble`
+Time domain (what the brief and ``tests/test_montecarlo.py`` call the bias)
+--------------------------------------------------------------------------
+For every (integrator, timestep) the script runs :func:`gearmj.montecarlo.run_ensemble`
 with a band-limited white error and compares each rollout's mean square with references
-computed for *the same error realisation* at *the same sample times*, so no Monte Carlo
-sampling error enters the comparison.  Four references are used; the bias against each of
-them isolates one part of the error:
+computed for *the same error realisation* at *the same sample times*, so the sampling error
+of the Monte Carlo does not enter.  Three references split the difference into parts:
 
-``ss``    exact continuous-time steady-state response (``gearmj.reference.line_response``),
-          the yardstick of ``tests/test_montecarlo.py``.  ``bias`` = MC vs ``ss``: the total
-          bias the tests see (integration + start-up transient residue).
-``rest``  exact continuous-time response *from rest* (``ss`` plus the free response that
-          starts the simulation from zero state).  ``rest`` vs ``ss`` = the residue of the
-          start-up transient left after the discarded ``transient_s``.
-``zoh``   exact solution of the ODE driven by the force that MuJoCo actually sees: held
-          constant over each step at its step-midpoint value (zero-order hold), from rest.
-          ``zoh`` vs ``rest`` = error of sampling/holding the input; MC vs ``zoh`` = error of
-          MuJoCo's discretisation of the ODE itself.
+``ss``    exact continuous-time steady-state response (the yardstick of the tests, which
+          use ``gearmj.reference.line_response``; here the identical sum of lines is
+          evaluated with one FFT per rollout and checked against ``line_response``).
+          ``bias`` = MC vs ``ss``: the total that the tests see.
+``rest``  exact continuous-time response *from rest* = ``ss`` + the free response that
+          starts the run from zero state.  ``rest`` vs ``ss`` = the residue of the start-up
+          transient left after ``transient_s`` is discarded.
+``zoh``   exact solution (modal, from rest) of the ODE driven by the force MuJoCo actually
+          receives: held over each step at its step-midpoint value.  ``zoh`` vs ``rest`` =
+          error of holding the input; MC vs ``zoh`` = error of MuJoCo's discretisation.
+
+``integration`` = MC vs ``rest``: the bias with the transient residue taken out.
+
+Frequency domain (ensemble expectation, no realisation at all)
+--------------------------------------------------------------
+For this linear model each MuJoCo integrator is a linear one-step map
+``z_{n+1} = P z_n + Q s_n``.  ``P`` and ``Q`` are identified exactly by stepping MuJoCo from
+unit states.  Its steady-state response to a line held at the step midpoint gives the
+discrete frequency response ``H_d``, and the ensemble-mean relative bias
+``int |H_d|^2 S / int |H|^2 S - 1`` with no random error at all.  The spectral radius of ``P``
+also gives MuJoCo's own stability limit (bisection).
+
+Wall time: each case is re-run ``--timing-rounds`` times as a short ensemble, interleaved
+over all cases, and the fastest round is kept (other jobs on the machine only slow runs).
 
 Results go to ``benchmarks/results/integrator_study.json`` and the figure to
 ``docs/integrator_convergence.png`` (``--quick`` writes ``*_quick`` files under
@@ -44,10 +59,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
+import scipy.integrate  # noqa: E402
 import scipy.linalg  # noqa: E402
 import scipy.signal  # noqa: E402
 
 from analytic.frf import frequency_response  # noqa: E402
+from analytic.meansquare import mean_square  # noqa: E402
 from analytic.modes import elastic_basis, modes  # noqa: E402
 from analytic.spectra import band_limited_white  # noqa: E402
 from analytic.system import LinearSystem  # noqa: E402
@@ -60,9 +77,10 @@ from gearmj.signals import ErrorSignal  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 REPORTED = ("y1", "y2", "theta_1", "theta_2")
+INTEGRATORS = (Integrator.EULER, Integrator.RK4, Integrator.IMPLICITFAST)
 #: MuJoCo stability limits measured by bisection on real runs (gearmj/integrator.py docstring)
-MEASURED_LIMIT_S = {Integrator.EULER: 4.868e-6, Integrator.RK4: 13.365e-6,
-                    Integrator.IMPLICITFAST: 19.06e-6}
+DOCSTRING_LIMIT_S = {Integrator.EULER: 4.868e-6, Integrator.RK4: 13.365e-6,
+                     Integrator.IMPLICITFAST: 19.06e-6}
 FULL_GRID_US = {
     Integrator.EULER: (1.0, 2.0, 3.0, 4.5),
     Integrator.RK4: (1.0, 2.5, 5.0, 7.5, 10.0, 12.5),
@@ -77,6 +95,7 @@ COLOURS = {Integrator.EULER: "tab:red", Integrator.RK4: "tab:blue",
            Integrator.IMPLICITFAST: "tab:green"}
 MARKERS = {Integrator.EULER: "s", Integrator.RK4: "o", Integrator.IMPLICITFAST: "^"}
 TEST_BOUND = 2e-3  # tests/test_montecarlo.py: |bias| <= 2e-3 relative at the default
+PARTS = ("bias", "transient_residue", "input_hold", "discretisation", "integration")
 
 
 # --------------------------------------------------------------------------- references
@@ -85,7 +104,7 @@ class ModalModel:
 
     ``z = [q, q']`` with ``x = T q`` (``T``: orthonormal basis of the M-orthogonal complement
     of the rigid mode); ``z' = A z + b s(t)`` for the scalar mesh force ``s = -(k_t e + c_t
-    e')`` (generalised force ``s J``).  ``A = V diag(lam) V^-1``.
+    e')`` (generalised force ``s J``), and ``A = V diag(lam) V^-1``.
     """
 
     def __init__(self, system: LinearSystem) -> None:
@@ -99,19 +118,13 @@ class ModalModel:
         self.Vinv = np.linalg.inv(self.V)
         self.T, self.m = T, m
         self.system = system
-        # displacement read-out of the modal coordinates, (2m,) -> (n,)
-        self.out = T @ self.V[:m, :]
-        self._self_check()
-
-    def _self_check(self) -> None:
-        """The eigen-decomposition must reproduce expm(A t) (guards against defective A)."""
-        z0 = np.linspace(1.0, 2.0, 2 * self.m)
+        self.out = T @ self.V[:m, :]  # displacement read-out of the modal coordinates
+        z0 = np.linspace(1.0, 2.0, 2 * m)  # the eigen-decomposition must reproduce expm(A t)
         for t in (1e-5, 3e-3):
             ref = scipy.linalg.expm(self.A * t) @ z0
             got = np.real(self.V @ (np.exp(self.lam * t) * (self.Vinv @ z0)))
-            err = np.linalg.norm(got - ref) / np.linalg.norm(ref)
-            if err > 1e-9:
-                raise RuntimeError(f"modal decomposition inaccurate ({err:.2e}) at t = {t:g} s")
+            if np.linalg.norm(got - ref) > 1e-9 * np.linalg.norm(ref):
+                raise RuntimeError(f"modal decomposition inaccurate at t = {t:g} s")
 
     def free_response(self, z0: np.ndarray, t_s: np.ndarray) -> np.ndarray:
         """Displacements (nt, n) of the free response from state ``z0`` at times ``t_s``."""
@@ -128,15 +141,40 @@ class ModalModel:
         mu = np.exp(self.lam * dt)
         gain = (mu - 1.0) / self.lam * beta
         eta = np.empty((s.size, self.lam.size), complex)
+        sc = s.astype(complex)
         for k in range(self.lam.size):
-            eta[:, k] = scipy.signal.lfilter([gain[k]], [1.0, -mu[k]], s.astype(complex))
+            eta[:, k] = scipy.signal.lfilter([gain[k]], [1.0, -mu[k]], sc)
         return np.real(eta @ self.out.T)
+
+
+def line_coefficients(system: LinearSystem, sig: ErrorSignal) -> np.ndarray:
+    """``c_k = H(w_k) A_k``, shape (K, n): the steady state is ``Re sum_k c_k e^{i w_k t}``."""
+    return frequency_response(system, sig.line_omega_rad_s).H * sig.line_amplitude_m[:, None]
+
+
+def steady_state_fft(system: LinearSystem, sig: ErrorSignal, first: int, count: int) -> np.ndarray:
+    """Exact steady state at ``t_j = (j + 1) dt``, ``j = first .. first+count-1`` (nt, n).
+
+    Same sum of lines as :func:`gearmj.reference.line_response`; ``w_k = (k + u) dw`` with
+    ``dw = 2 pi / (N dt)`` makes ``exp(i k dw t_j)`` an N-periodic sequence, so one inverse
+    FFT per DOF gives all samples (as :mod:`gearmj.signals` does for the error itself).
+    """
+    N = sig.period_e.size
+    kf = sig.line_omega_rad_s / sig.dw_rad_s - sig.shift
+    k = np.rint(kf).astype(int)
+    if np.max(np.abs(kf - k)) > 1e-6:
+        raise RuntimeError("line frequencies are not on the signal grid")
+    spec = np.zeros((N, system.n), complex)
+    np.add.at(spec, k % N, line_coefficients(system, sig))
+    per = np.fft.ifft(spec, axis=0) * N
+    j = np.arange(first, first + count)
+    rot = np.exp(1j * sig.shift * sig.dw_rad_s * (j + 1) * sig.timestep_s)
+    return np.real(rot[:, None] * per[(j + 1) % N])
 
 
 def steady_state_initial(system: LinearSystem, modal: ModalModel, sig: ErrorSignal) -> np.ndarray:
     """Modal-basis state ``[q, q']`` of the steady-state response at t = 0."""
-    H = frequency_response(system, sig.line_omega_rad_s).H  # (K, n)
-    c = H * sig.line_amplitude_m[:, None]
+    c = line_coefficients(system, sig)
     x0 = np.real(c.sum(axis=0))
     v0 = np.real((1j * sig.line_omega_rad_s[:, None] * c).sum(axis=0))
     q0, qd0 = modal.T.T @ x0, modal.T.T @ v0
@@ -151,42 +189,172 @@ def reference_mean_squares(system: LinearSystem, modal: ModalModel, spectrum,
     cfg = run.config
     dt = cfg.timestep_s
     n_kept = run.stats.samples
-    first = run.n_steps - n_kept          # state index of the first kept sample
+    first = run.n_steps - n_kept              # state index of the first kept sample
     t = (first + 1 + np.arange(n_kept)) * dt  # as tests/test_montecarlo.py::_exact_rollout_ms
-    ss, rest, zoh = [], [], []
+    ss, rest, zoh, check = [], [], [], 0.0
     for i in range(run.completed):
         sig = realisation(spectrum, cfg, i)
-        x_ss = line_response(system, sig, t)
+        x_ss = steady_state_fft(system, sig, first, n_kept)
+        # the FFT evaluation must equal the project's yardstick (direct sum of the lines)
+        pick = np.r_[0:500, n_kept - 500:n_kept]
+        direct = line_response(system, sig, t[pick])
+        scale = np.sqrt(np.mean(x_ss ** 2, axis=0))
+        check = max(check, float(np.max(np.abs(x_ss[pick] - direct) / scale)))
         x_free = modal.free_response(-steady_state_initial(system, modal, sig), t)
         e, ed = sig.sample(0, run.n_steps)  # exactly the midpoint samples MuJoCo was fed
         x_zoh = modal.zoh_response(-(system.k_t * e + system.c_t * ed), dt)[first:]
         ss.append(np.mean(x_ss ** 2, axis=0))
         rest.append(np.mean((x_ss + x_free) ** 2, axis=0))
         zoh.append(np.mean(x_zoh ** 2, axis=0))
-    return {"ss": np.array(ss), "rest": np.array(rest), "zoh": np.array(zoh)}
+    if check > 1e-9:
+        raise RuntimeError(f"FFT steady state differs from line_response by {check:.2e}")
+    return {"ss": np.array(ss), "rest": np.array(rest), "zoh": np.array(zoh),
+            "fft_vs_line_response": check}
+
+
+# --------------------------------------------------------------------------- frequency domain
+def one_step_map(integ: Integrator, dt: float, system: LinearSystem) -> tuple[np.ndarray, np.ndarray]:
+    """MuJoCo's one-step map ``z' = P z + Q s`` in Eq. 11 DOF order, ``z = [x, v]``.
+
+    Identified by stepping from +-unit states (central differences; exact for this linear
+    model up to rounding); ``s`` is the scalar mesh force, applied as ``s J`` in
+    ``qfrc_applied`` exactly as the Monte Carlo does.
+    """
+    gm = build_model(timestep_s=dt, integrator=integ)
+    m = gm.model
+    n = len(gm.qpos_index)
+    if m.nq != n or m.nv != n:
+        raise RuntimeError("the identification assumes one qpos and one qvel per DOF")
+    d = mujoco.MjData(m)
+    J_mj = np.zeros(m.nv)
+    J_mj[gm.qvel_index] = system.J
+
+    def step(x: np.ndarray, v: np.ndarray, s: float) -> np.ndarray:
+        mujoco.mj_resetData(m, d)
+        d.qpos[gm.qpos_index] = x
+        d.qvel[gm.qvel_index] = v
+        d.qfrc_applied[:] = s * J_mj
+        mujoco.mj_step(m, d)
+        return np.concatenate([d.qpos[gm.qpos_index], d.qvel[gm.qvel_index]])
+
+    eps = {"x": 1e-6, "v": 1e-3, "s": 1.0}
+    P = np.empty((2 * n, 2 * n))
+    for j in range(2 * n):
+        u = np.zeros(2 * n)
+        h = eps["x"] if j < n else eps["v"]
+        u[j] = h
+        P[:, j] = (step(u[:n], u[n:], 0.0) - step(-u[:n], -u[n:], 0.0)) / (2 * h)
+    Q = (step(np.zeros(n), np.zeros(n), eps["s"]) - step(np.zeros(n), np.zeros(n), -eps["s"])) / 2
+    return P, Q
+
+
+def elastic_part(P: np.ndarray, Q: np.ndarray | None = None,
+                 dt: float = 1.0) -> tuple[np.ndarray, ...]:
+    """Restrict the map to its invariant subspace that excludes the rigid-body mode.
+
+    The rigid rotation gives ``P`` a 2x2 Jordan block at eigenvalue 1, and the invariant
+    complement is the range of ``(P - I)^2`` (for any of the integrators: MuJoCo's
+    implicitfast does not preserve the M-orthogonal complement, see docs/integrator.md).
+    The velocities are scaled by ``dt`` first, which balances the matrix.  Returns
+    ``(W, P_w, Q_w)`` in the scaled coordinates ``[x, dt v]`` with ``P W = W P_w``; the
+    displacements are ``W[:n]`` times the reduced state.
+    """
+    n2 = P.shape[0]
+    D = np.concatenate([np.ones(n2 // 2), np.full(n2 // 2, dt)])
+    Ps = P * D[:, None] / D[None, :]
+    I = np.eye(n2)
+    U, sv, _ = np.linalg.svd((Ps - I) @ (Ps - I))
+    if sv[-3] < 1e3 * sv[-2]:
+        raise RuntimeError(f"cannot separate the rigid mode (singular values {sv[-3:]})")
+    W = U[:, :-2]
+    Pw = W.T @ Ps @ W
+    leak = np.linalg.norm(Ps @ W - W @ Pw) / np.linalg.norm(Ps @ W)
+    if leak > 1e-9:
+        raise RuntimeError(f"elastic subspace not invariant ({leak:.1e})")
+    if Q is None:
+        return W, Pw
+    Qs = Q * D
+    Qw = W.T @ Qs
+    if np.linalg.norm(Qs - W @ Qw) > 1e-9 * np.linalg.norm(Qs):
+        raise RuntimeError("the mesh force would excite the rigid mode")
+    return W, Pw, Qw
+
+
+def spectral_radius(integ: Integrator, dt: float, system: LinearSystem) -> float:
+    """Spectral radius of MuJoCo's one-step map on the elastic subspace."""
+    P, _ = one_step_map(integ, dt, system)
+    return float(np.max(np.abs(np.linalg.eigvals(elastic_part(P, dt=dt)[1]))))
+
+
+def mujoco_limit(integ: Integrator, system: LinearSystem, guess: float) -> float:
+    """Largest dt with spectral radius of MuJoCo's own map <= 1 (bisection, 1e-4 relative)."""
+    lo, hi = 0.8 * guess, 1.2 * guess
+    if spectral_radius(integ, lo, system) > 1 + 1e-9 or spectral_radius(integ, hi, system) <= 1 + 1e-9:
+        raise RuntimeError(f"{integ.value}: stability limit not bracketed near {guess:g} s")
+    while hi / lo > 1 + 1e-4:
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if spectral_radius(integ, mid, system) <= 1 + 1e-9 else (lo, mid)
+    return lo
+
+
+class ExpectedBias:
+    """Ensemble-expected relative bias of the mean square, by frequency-domain quadrature."""
+
+    def __init__(self, system: LinearSystem, spectrum, modal: ModalModel, points: int = 40001) -> None:
+        lo, hi = spectrum.band_rad_s
+        self.w = np.linspace(max(lo, 1e-3), hi, points)
+        self.S = spectrum.S(self.w)
+        self.system, self.modal = system, modal
+        self.g = -(system.k_t + 1j * self.w * system.c_t)  # scalar force per unit error
+        H = frequency_response(system, self.w).H
+        self.exact = self._integral(H)
+        analytic = mean_square(system, spectrum).mean_square
+        self.quadrature_error = float(np.max(np.abs(self.exact / analytic - 1)))
+        if self.quadrature_error > 1e-6:
+            raise RuntimeError(f"quadrature error {self.quadrature_error:.2e} too large")
+
+    def _integral(self, H: np.ndarray) -> np.ndarray:
+        return 2 * scipy.integrate.simpson(np.abs(H) ** 2 * self.S[:, None], x=self.w, axis=0)
+
+    def _discrete(self, P: np.ndarray, Q: np.ndarray, dt: float) -> np.ndarray:
+        """Steady-state displacement per unit error line, sampled at t_n = n dt (nw, n)."""
+        W, Pw, Qw = elastic_part(P, Q, dt)
+        z = np.exp(1j * self.w * dt)
+        lhs = z[:, None, None] * np.eye(Pw.shape[0])[None] - Pw[None]
+        rhs = (Qw[None, :] * (self.g * np.exp(0.5j * self.w * dt))[:, None])[..., None]
+        Zw = np.linalg.solve(lhs, rhs)[..., 0]
+        return Zw @ W[:self.system.n].T
+
+    def parts(self, integ: Integrator, dt: float) -> dict[str, np.ndarray]:
+        P, Q = one_step_map(integ, dt, self.system)
+        ms_mj = self._integral(self._discrete(P, Q, dt))
+        # exact ZOH map of the same ODE
+        A, b = self.modal.A, self.modal.b
+        Phi = scipy.linalg.expm(A * dt)
+        Gam = np.linalg.solve(A, (Phi - np.eye(A.shape[0])) @ b)
+        z = np.exp(1j * self.w * dt)
+        lhs = z[:, None, None] * np.eye(A.shape[0])[None] - Phi[None]
+        rhs = (Gam[None, :] * (self.g * np.exp(0.5j * self.w * dt))[:, None])[..., None]
+        Zq = np.linalg.solve(lhs, rhs)[..., 0][:, :self.modal.m]
+        ms_zoh = self._integral(Zq @ self.modal.T.T)
+        return {"integration": ms_mj / self.exact - 1, "input_hold": ms_zoh / self.exact - 1,
+                "discretisation": ms_mj / ms_zoh - 1}
 
 
 # --------------------------------------------------------------------------- study
 def rel(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Per-rollout relative difference (R, n)."""
     return (a - b) / b
 
 
-def one_case(spectrum, integ: Integrator, dt: float, args, system, modal, dofs) -> dict:
+def one_case(spectrum, integ: Integrator, dt: float, args, system, modal, dofs,
+             expected: ExpectedBias) -> dict:
     cfg = MonteCarloConfig(rollouts=args.rollouts, duration_s=args.duration, timestep_s=dt,
                            integrator=integ, threads=args.threads, seed=args.seed,
                            check_stability=True)
     run = run_ensemble(spectrum, cfg)
-    # the bias is deterministic (fixed seed); only the timing is repeated, and the fastest
-    # repeat is kept, because other jobs on the machine can only slow a run down
-    elapsed = [run.elapsed_s]
-    for _ in range(args.repeats - 1):
-        again = run_ensemble(spectrum, cfg)
-        if not np.array_equal(again.stats.mean_square, run.stats.mean_square):
-            raise RuntimeError("a repeated run gave different numbers")
-        elapsed.append(again.elapsed_s)
     t0 = time.perf_counter()
     ref = reference_mean_squares(system, modal, spectrum, run)
+    exp_parts = expected.parts(integ, dt)
     t_ref = time.perf_counter() - t0
     ms = run.stats.mean_square
     parts = {
@@ -196,25 +364,47 @@ def one_case(spectrum, integ: Integrator, dt: float, args, system, modal, dofs) 
         "discretisation": rel(ms, ref["zoh"]),
         "integration": rel(ms, ref["rest"]),             # bias with the transient removed
     }
-    sps = run.steps_per_second * run.elapsed_s / min(elapsed)
+    R = run.completed
     rec = {
-        "integrator": integ.value, "timestep_s": dt, "timestep_us": dt * 1e6,
-        "rollouts": run.completed, "n_steps": run.n_steps, "samples": run.stats.samples,
+        "integrator": integ.value, "timestep_s": dt, "timestep_us": round(dt * 1e6, 9),
+        "rollouts": R, "n_steps": run.n_steps, "samples": run.stats.samples,
         "transient_s": run.config.transient_s,
-        "elapsed_s": min(elapsed), "elapsed_repeats_s": elapsed, "reference_s": t_ref,
-        "steps_per_second": sps,
-        # wall seconds to simulate one second of one rollout (all threads)
-        "wall_s_per_simulated_s": 1.0 / (sps * dt),
+        "elapsed_s": run.elapsed_s, "reference_s": t_ref,
+        "steps_per_second_as_run": run.steps_per_second,
+        "fft_vs_line_response_max_rel": ref["fft_vs_line_response"],
     }
     for name, val in parts.items():
         rec[name] = {d: float(val[:, dofs.index(d)].mean()) for d in REPORTED}
-        rec[name + "_sd_between_rollouts"] = {d: float(val[:, dofs.index(d)].std(ddof=1))
-                                              for d in REPORTED} if run.completed > 1 else None
-    rec["mean_square_exact_m2"] = {d: float(ref["ss"][:, dofs.index(d)].mean()) for d in REPORTED}
+        rec[name + "_sd_between_rollouts"] = (
+            {d: float(val[:, dofs.index(d)].std(ddof=1)) for d in REPORTED} if R > 1 else None)
+        rec[name + "_per_rollout"] = {d: val[:, dofs.index(d)].tolist() for d in REPORTED}
+    rec["expected"] = {p: {d: float(v[dofs.index(d)]) for d in REPORTED}
+                       for p, v in exp_parts.items()}
+    rec["mean_square_exact_m2_or_rad2"] = {d: float(ref["ss"][:, dofs.index(d)].mean())
+                                           for d in REPORTED}
     return rec
 
 
-def fit_order(dts: list[float], vals: list[float], floor: float = 0.0) -> float | None:
+def time_cases(spectrum, cases: list[dict], args) -> None:
+    """Short ensembles for the wall time, interleaved over cases; fastest round kept."""
+    for c in cases:
+        c["timing_rounds_steps_per_second"] = []
+    for _ in range(args.timing_rounds):
+        for c in cases:
+            cfg = MonteCarloConfig(rollouts=args.rollouts, duration_s=args.timing_duration,
+                                   transient_s=0.25 * args.timing_duration,
+                                   timestep_s=c["timestep_s"],
+                                   integrator=Integrator.parse(c["integrator"]),
+                                   threads=args.threads, seed=args.seed)
+            c["timing_rounds_steps_per_second"].append(run_ensemble(spectrum, cfg).steps_per_second)
+    for c in cases:
+        sps = max(c["timing_rounds_steps_per_second"] + [c["steps_per_second_as_run"]])
+        c["steps_per_second"] = sps
+        # wall seconds to simulate one second of one rollout (threads shared by the rollouts)
+        c["wall_s_per_simulated_s"] = 1.0 / (sps * c["timestep_s"])
+
+
+def fit_slope(dts, vals, floor: float = 0.0) -> float | None:
     """Least-squares slope of log|v| vs log dt over points with |v| > floor."""
     pts = [(math.log(h), math.log(abs(v))) for h, v in zip(dts, vals) if abs(v) > floor]
     if len(pts) < 2:
@@ -224,31 +414,41 @@ def fit_order(dts: list[float], vals: list[float], floor: float = 0.0) -> float 
 
 
 def orders(cases: list[dict]) -> dict:
-    """Convergence order per integrator and DOF, for the total bias and its parts."""
+    """Slopes of log|bias| vs log dt per integrator and DOF."""
     out: dict = {}
-    for integ in sorted({c["integrator"] for c in cases}):
-        cs = sorted((c for c in cases if c["integrator"] == integ), key=lambda c: c["timestep_s"])
+    for integ in INTEGRATORS:
+        cs = sorted((c for c in cases if c["integrator"] == integ.value),
+                    key=lambda c: c["timestep_s"])
+        if len(cs) < 2:
+            continue
         dts = [c["timestep_s"] for c in cs]
-        o: dict = {}
+        o: dict = {"timesteps_us": [c["timestep_us"] for c in cs]}
         for part in ("integration", "discretisation", "input_hold"):
-            o[part] = {d: fit_order(dts, [c[part][d] for c in cs], 1e-11) for d in REPORTED}
-        # the total bias, fitted only where it stands 10x above the transient residue
-        o["bias"] = {}
+            o["measured_" + part] = {d: fit_slope(dts, [c[part][d] for c in cs], 1e-11)
+                                     for d in REPORTED}
+            o["expected_" + part] = {d: fit_slope(dts, [c["expected"][part][d] for c in cs], 1e-13)
+                                     for d in REPORTED}
+        # total bias, fitted only where it is 10x above the transient residue
+        o["measured_bias"] = {}
         for d in REPORTED:
             floor = 10 * max(abs(c["transient_residue"][d]) for c in cs)
-            o["bias"][d] = fit_order(dts, [c["bias"][d] for c in cs], floor)
-        o["local_slope_integration_y1"] = [
-            float(math.log(abs(b["integration"]["y1"] / a["integration"]["y1"]))
-                  / math.log(b["timestep_s"] / a["timestep_s"]))
-            for a, b in zip(cs[:-1], cs[1:])]
-        out[integ] = o
+            o["measured_bias"][d] = fit_slope(dts, [c["bias"][d] for c in cs], floor)
+        for part in ("integration", "expected_integration"):
+            key = "local_slopes_" + part
+            o[key] = {}
+            for d in REPORTED:
+                v = [(c["expected"]["integration"][d] if part.startswith("expected")
+                      else c["integration"][d]) for c in cs]
+                o[key][d] = [float(math.log(abs(b / a)) / math.log(h2 / h1)) if a * b != 0 else None
+                             for a, b, h1, h2 in zip(v[:-1], v[1:], dts[:-1], dts[1:])]
+        out[integ.value] = o
     return out
 
 
 # --------------------------------------------------------------------------- figure
 def figure(cases: list[dict], limits: dict, path: Path, title: str) -> None:
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12.5, 5.2), constrained_layout=True)
-    for integ in (Integrator.EULER, Integrator.RK4, Integrator.IMPLICITFAST):
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 5.6), constrained_layout=True)
+    for integ in INTEGRATORS:
         cs = sorted((c for c in cases if c["integrator"] == integ.value),
                     key=lambda c: c["timestep_s"])
         if not cs:
@@ -256,36 +456,45 @@ def figure(cases: list[dict], limits: dict, path: Path, title: str) -> None:
         h = np.array([c["timestep_us"] for c in cs])
         b = np.array([abs(c["bias"]["y1"]) for c in cs])
         bi = np.array([abs(c["integration"]["y1"]) for c in cs])
+        be = np.array([abs(c["expected"]["integration"]["y1"]) for c in cs])
         w = np.array([c["wall_s_per_simulated_s"] for c in cs])
         col, mk = COLOURS[integ], MARKERS[integ]
-        ax.loglog(h, b, "-", marker=mk, color=col, lw=2, ms=7, label=f"{integ.value}")
-        ax.loglog(h, bi, ":", marker=mk, color=col, lw=1.2, ms=4, mfc="none",
-                  label=f"{integ.value}, transient removed")
-        lim = limits[integ.value]["computed_s"] * 1e6
-        ax.axvline(lim, color=col, ls="--", lw=1.2)
-        ax.annotate(f"{integ.value} limit\n{lim:.2f} µs", (lim, 0.02), xytext=(-4, 0),
-                    textcoords="offset points", rotation=90, ha="right", va="top",
+        ax.loglog(h, b, "-", marker=mk, color=col, lw=2, ms=7,
+                  label=f"{integ.value}: MC vs exact steady state (as tests)")
+        ax.loglog(h, bi, ":", marker=mk, color=col, lw=1.3, ms=5, mfc="white",
+                  label=f"{integ.value}: same, transient residue removed")
+        ax.loglog(h, be, "-", color=col, lw=5, alpha=0.25,
+                  label=f"{integ.value}: ensemble expectation (frequency domain)")
+        lim = limits[integ.value]["mujoco_map_s"] * 1e6
+        ax.axvline(lim, color=col, ls="--", lw=1.3)
+        ax.annotate(f"{integ.value} stability limit {lim:.2f} µs", (lim, 0.03), xytext=(-3, 0),
+                    textcoords="offset points", rotation=90, ha="right", va="bottom",
                     color=col, fontsize=8.5, xycoords=("data", "axes fraction"))
         ax2.loglog(w, b, "-", marker=mk, color=col, lw=2, ms=7, label=integ.value)
+        ax2.loglog(w, be, "-", color=col, lw=5, alpha=0.25)
         for c, x, y in zip(cs, w, b):
-            ax2.annotate(f"{c['timestep_us']:g}", (x, y), xytext=(4, 3),
+            ax2.annotate(f"{c['timestep_us']:g} µs", (x, y), xytext=(5, 3),
                          textcoords="offset points", fontsize=8, color=col)
-    tr = max(abs(c["transient_residue"]["y1"]) for c in cases)
+    tr = float(np.sqrt(np.mean([np.mean(np.square(c["transient_residue_per_rollout"]["y1"]))
+                                for c in cases])) / math.sqrt(cases[0]["rollouts"]))
     for a in (ax, ax2):
         a.axhline(TEST_BOUND, color="k", lw=1, ls="-.")
-        a.axhline(tr, color="grey", lw=1, ls=(0, (1, 3)))
+        a.axhline(tr, color="grey", lw=1.2, ls=(0, (1, 2)))
         a.grid(True, which="both", alpha=0.3)
-    ax.text(1.02, TEST_BOUND * 1.15, "test bound 2e-3", fontsize=8.5, transform=ax.get_yaxis_transform())
-    ax.text(1.02, tr * 1.15, "start-up transient residue", fontsize=8.5, color="grey",
-            transform=ax.get_yaxis_transform())
-    ax.set_xlabel("timestep  dt  [µs]")
-    ax.set_ylabel("|relative bias| of mean square of y1  [-]")
-    ax.set_title("Integrator bias vs timestep (dashed: stability limits)")
-    ax.legend(fontsize=8.5, loc="lower right")
-    ax2.set_xlabel("wall time per simulated second of one rollout  [s]  (2 threads)")
-    ax2.set_ylabel("|relative bias| of mean square of y1  [-]")
-    ax2.set_title("Accuracy vs cost (labels: dt in µs)")
-    ax2.legend(fontsize=9)
+        a.text(0.01, TEST_BOUND * 1.12, "test bound 2e-3 (tests/test_montecarlo.py)",
+               fontsize=8.5, transform=a.get_yaxis_transform())
+        a.text(0.01, tr * 1.12, f"transient residue, rms over rollouts / sqrt(R) ({tr:.1e})",
+               fontsize=8.5, color="dimgrey", transform=a.get_yaxis_transform())
+    ax.set_xlabel("timestep dt [µs]")
+    ax.set_ylabel("|relative bias| of the mean square of y1 [-]")
+    ax.set_title("Bias vs timestep (dashed verticals: MuJoCo stability limits)", fontsize=10.5)
+    ax.legend(fontsize=7.5, loc="lower right", ncol=1, framealpha=0.9)
+    ax.set_ylim(1e-9, 3e-2)
+    ax2.set_xlabel("wall time per simulated second of one rollout [s] (2 threads)")
+    ax2.set_ylabel("|relative bias| of the mean square of y1 [-]")
+    ax2.set_title("Accuracy vs cost (thick pale lines: ensemble expectation)", fontsize=10.5)
+    ax2.legend(fontsize=9, loc="lower left")
+    ax2.set_ylim(1e-9, 3e-2)
     fig.suptitle(title, fontsize=10)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=130)
@@ -296,72 +505,89 @@ def figure(cases: list[dict], limits: dict, path: Path, title: str) -> None:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small grid for debugging")
-    ap.add_argument("--rollouts", type=int, default=None)
-    ap.add_argument("--duration", type=float, default=None, help="seconds per rollout")
+    ap.add_argument("--rollouts", type=int, default=None, help="default 4 (2 with --quick)")
+    ap.add_argument("--duration", type=float, default=None,
+                    help="simulated seconds per rollout, default 0.6 (0.3 with --quick)")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--seed", type=int, default=2024)
-    ap.add_argument("--repeats", type=int, default=None,
-                    help="timing repeats per case, fastest kept (default 2; 1 with --quick)")
+    ap.add_argument("--timing-rounds", type=int, default=None, help="default 3 (1 with --quick)")
+    ap.add_argument("--timing-duration", type=float, default=0.1,
+                    help="simulated seconds per timing rollout")
     ap.add_argument("--json", type=Path, default=None)
     ap.add_argument("--figure", type=Path, default=None)
     args = ap.parse_args(argv)
     quick = args.quick
     args.rollouts = args.rollouts or (2 if quick else 4)
     args.duration = args.duration or (0.3 if quick else 0.6)
-    args.repeats = args.repeats or (1 if quick else 2)
+    args.timing_rounds = args.timing_rounds or (1 if quick else 3)
     res = ROOT / "benchmarks" / "results"
     json_path = args.json or (res / ("integrator_study_quick.json" if quick else "integrator_study.json"))
     fig_path = args.figure or (res / "integrator_convergence_quick.png" if quick
                                else ROOT / "docs" / "integrator_convergence.png")
     grid = QUICK_GRID_US if quick else FULL_GRID_US
+    t_start = time.perf_counter()
+    load0 = list(os.getloadavg())
 
     spectrum = band_limited_white(0.0, 200.0, sd_m=1e-6)
     system = extract_system(build_model())
     modal = ModalModel(system)
+    expected = ExpectedBias(system, spectrum, modal)
     dofs = list(system.dofs)
     limits = {}
     for integ in grid:
         gm = build_model(integrator=integ)
-        limits[integ.value] = {"computed_s": stability_limit_s(gm, extract_system(gm), integ),
-                               "measured_mujoco_s": MEASURED_LIMIT_S[integ]}
+        computed = stability_limit_s(gm, extract_system(gm), integ)
+        limits[integ.value] = {
+            "computed_s": computed,  # what run_ensemble(check_stability=True) enforces
+            "mujoco_map_s": mujoco_limit(integ, system, DOCSTRING_LIMIT_S[integ]),
+            "docstring_measured_s": DOCSTRING_LIMIT_S[integ]}
+        print(f"stability limit {integ.value:>12}: enforced {computed * 1e6:.3f} us, "
+              f"MuJoCo map {limits[integ.value]['mujoco_map_s'] * 1e6:.3f} us", flush=True)
 
     cases = []
-    t_start = time.perf_counter()
     for integ, dts_us in grid.items():
         for h_us in dts_us:
             dt = h_us * 1e-6
             if dt > limits[integ.value]["computed_s"]:
-                print(f"skip {integ.value} {h_us} us: beyond stability limit", flush=True)
+                print(f"skip {integ.value} {h_us} us: beyond the stability limit", flush=True)
                 continue
-            rec = one_case(spectrum, integ, dt, args, system, modal, dofs)
+            rec = one_case(spectrum, integ, dt, args, system, modal, dofs, expected)
             cases.append(rec)
-            b = rec["bias"]
-            print(f"{integ.value:>12} dt={h_us:5.2f} us  bias y1={b['y1']:+.3e} y2={b['y2']:+.3e} "
-                  f"th1={b['theta_1']:+.3e} th2={b['theta_2']:+.3e}  "
-                  f"(transient {rec['transient_residue']['y1']:+.1e})  "
-                  f"{rec['steps_per_second']:.3g} steps/s  "
-                  f"{rec['wall_s_per_simulated_s']:.3g} s/sim-s  "
+            b, e = rec["bias"], rec["expected"]["integration"]
+            print(f"{integ.value:>12} dt={h_us:5.2f} us  bias y1 {b['y1']:+.3e} y2 {b['y2']:+.3e} "
+                  f"th1 {b['theta_1']:+.3e} th2 {b['theta_2']:+.3e} | transient-free y1 "
+                  f"{rec['integration']['y1']:+.3e} expected {e['y1']:+.3e} "
                   f"[mc {rec['elapsed_s']:.1f} s, ref {rec['reference_s']:.1f} s]", flush=True)
-    wall = time.perf_counter() - t_start
+    time_cases(spectrum, cases, args)
+    for c in cases:
+        print(f"{c['integrator']:>12} dt={c['timestep_us']:5.2f} us  {c['steps_per_second']:.3g} "
+              f"steps/s  {c['wall_s_per_simulated_s']:.3g} s wall per simulated s", flush=True)
     ords = orders(cases)
     for integ, o in ords.items():
-        print(f"order {integ:>12}: total bias {o['bias']}  integration {o['integration']}")
+        print(f"order {integ:>12}: expected {o['expected_integration']}  "
+              f"measured {o['measured_integration']}", flush=True)
+    wall = time.perf_counter() - t_start
 
     r = modes(system)
     out = {
-        "description": ("Relative bias of the per-rollout mean square vs exact references for "
-                        "the same realisation; see benchmarks/integrator_study.py docstring."),
+        "description": ("Relative bias of the per-rollout mean square against exact references "
+                        "for the same realisation, plus the ensemble expectation from MuJoCo's "
+                        "identified one-step map; see the docstring of "
+                        "benchmarks/integrator_study.py."),
         "command": "python benchmarks/integrator_study.py" + (" --quick" if quick else ""),
         "quick": quick,
         "spectrum": {"kind": "band_limited_white", "f_lo_hz": 0.0, "f_hi_hz": 200.0, "sd_m": 1e-6},
         "rollouts": args.rollouts, "duration_s": args.duration, "threads": args.threads,
-        "seed": args.seed, "timing_repeats": args.repeats,
-        "load_average_at_end": list(os.getloadavg()), "default_timestep_s": DEFAULT_TIMESTEP_S, "test_bound": TEST_BOUND,
+        "seed": args.seed, "timing_rounds": args.timing_rounds,
+        "timing_duration_s": args.timing_duration,
+        "default_timestep_s": DEFAULT_TIMESTEP_S, "test_bound": TEST_BOUND,
         "highest_natural_frequency_hz": float(r.natural_frequencies_hz[-1]),
+        "quadrature_error_expected": expected.quadrature_error,
         "stability_limits": limits,
         "cases": cases,
         "orders": ords,
         "wall_time_s": wall,
+        "load_average_start_end": [load0, list(os.getloadavg())],
         "environment": {"python": platform.python_version(), "mujoco": mujoco.__version__,
                         "numpy": np.__version__, "machine": platform.machine(),
                         "cpus": os.cpu_count()},
@@ -369,9 +595,9 @@ def main(argv: list[str] | None = None) -> int:
     json_path.parent.mkdir(parents=True, exist_ok=True)
     json_path.write_text(json.dumps(out, indent=1) + "\n")
     figure(cases, limits, fig_path,
-           f"Table 1 gear pair, band-limited white error 0-200 Hz, {args.rollouts} rollouts x "
-           f"{args.duration:g} s, seed {args.seed}; bias = MC mean square vs exact response to "
-           f"the same realisation")
+           f"Table 1 gear pair, band-limited white error 0-200 Hz (sd 1 µm), {args.rollouts} "
+           f"rollouts x {args.duration:g} s, seed {args.seed}: MC mean square vs the exact "
+           f"response to the same realisations")
     print(f"wrote {json_path} and {fig_path} ({wall:.0f} s)")
     return 0
 

@@ -32,7 +32,6 @@ from analytic.spectra import ErrorSpectrum, band_limited_white, from_callable, f
 from analytic.system import DOFS, LinearSystem, eq11_system
 
 EPS = float(np.finfo(float).eps)
-TWO_PI = 2.0 * math.pi
 
 #: Agreement asked of the closed form against adaptive quadrature (relative, per DOF).
 QUAD_RTOL = 1e-9
@@ -194,7 +193,7 @@ def _loa_weights(p: GearParams) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- SDOF
-SDOF_CASES = [  # (m [kg], c [N s/m], k [N/m]): zeta from 1e-3 to overdamped (zeta = 2)
+SDOF_CASES = [  # (m [kg], c [N s/m], k [N/m]): zeta from 1e-3 to overdamped (zeta = 3)
     (2.0, 0.2828, 1.0e4),     # zeta = 1e-3
     (2.0, 28.28, 1.0e4),      # zeta = 0.1
     (0.5, 1.0e3, 2.0e5),      # zeta = 1.58: two real poles
@@ -325,30 +324,30 @@ def test_closed_form_equals_quadrature_random_parameters(values, f_lo, width):
     spec = band_limited_white(f_lo, f_lo + width, sd_m=1e-6)
     got = mean_square(system, spec)
     # Over this region the eigenvector condition cond(V) of the reduced state matrix reaches
-    # ~1e7, so the closed form's own round-off estimate 64 eps cond(V) (``error_bound``, or
-    # the Gauss estimate if it fell back to quadrature) can exceed 1e-9 by itself; it adds to
-    # the tolerance.  (A scratch run of 600 draws used at most 0.92 of this tolerance.)
+    # ~1e6, so the closed form's own round-off estimate 64 eps cond(V) (``error_bound``, up to
+    # ~1e-8; or the Gauss estimate if it fell back to quadrature) can exceed 1e-9 by itself;
+    # it adds to the tolerance.  (A scratch run of 600 draws used at most 0.92 of it.)
     _check_against_quad(system, spec, rtol=QUAD_RTOL + got.error_bound)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "partial-fraction cancellation: over 0-1 Hz the bearing response (H_y ~ w^2, tiny) is a "
-    "difference of pole terms of the size of its resonant response; y1 is off by ~6e-5 "
-    "relative (y2 ~3e-6) while error_bound reports ~9e-9"))
 def test_low_band_bearing_mean_square_accuracy():
-    """Closed form vs quadrature (checked against 40-digit mpmath) for Table 1, 0-1 Hz."""
+    """Table 1 over 0-1 Hz: the bearing response (H_y ~ w^2) is a small difference of
+    resonant partial-fraction terms; the cancellation estimate must catch it and hand the
+    case to quadrature, so the answer stays within 1e-9 of an independent quad reference.
+
+    (Before the cancellation term existed, the closed form's y1 was off by -6.1e-5, confirmed
+    with 40-digit mpmath quadrature of the same float matrices.)
+    """
     system = eq11_system(GearParams())
     spec = band_limited_white(0.0, 1.0, sd_m=1e-6)
     got = mean_square(system, spec)
     ref, err = _quad_reference(system, spec)
     assert np.all(err <= QUAD_REF_RTOL * ref)
     rel = np.abs(got.mean_square - ref) / ref
+    assert got.method == "quadrature"
     assert np.all(rel <= np.maximum(QUAD_RTOL, got.error_bound)), dict(zip(DOFS, rel))
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "error_bound = 64 eps cond(V) omits the 1/zeta amplification of the pole real parts: "
-    "for zeta = 1e-7 the closed form is off by ~6e-10 while it reports ~1e-13"))
 @pytest.mark.parametrize("zeta", [1e-5, 1e-7])
 def test_error_bound_covers_light_damping(zeta):
     """The reported ``error_bound`` must bound the actual error (SDOF, textbook answer).
@@ -406,7 +405,10 @@ def test_unbounded_white_equals_lyapunov(c_t):
 # --------------------------------------------------------------------------- rigid-body mode
 @pytest.mark.parametrize("params", [{}, LIGHT], ids=["table1", "light"])
 def test_frf_is_finite_and_continuous_at_zero_frequency(params):
-    """The rigid mode does not enter ``H``: ``H(0)`` is the static answer, ``H(1e-6)`` is next to it."""
+    """The rigid mode does not enter ``H``: ``H(0)`` is the static answer, ``H(1e-6)`` is close.
+
+    Every DOF is checked at w = 0, 1e-6 and 1e-3 rad/s.
+    """
     p = GearParams(**params)
     system = eq11_system(p)
     H0 = frequency_response(system, 0.0).H[0]
@@ -421,14 +423,15 @@ def test_frf_is_finite_and_continuous_at_zero_frequency(params):
     t2 = -a * t1 / b
     static = np.array([0.0, 0.0, t1, t2, t1, t2])
     T, Mr, Cr, Kr, fr = _reduced(system)
-    # a linear solve with Kr is accurate to cond(Kr) eps; 10x margin
+    # a linear solve with Kr is accurate norm-wise to cond(Kr) eps (T is orthonormal, so the
+    # Euclidean norm is the same in reduced and physical coordinates); 10x margin
     tol0 = 10 * np.linalg.cond(Kr) * EPS
-    wts = _loa_weights(p)
-    assert np.linalg.norm(wts * (H0 - static)) <= tol0 * np.linalg.norm(wts * static)
+    assert np.linalg.norm(H0 - static) <= tol0 * np.linalg.norm(static)
 
     # Continuity: exactly, H(w) - H(0) = Z(w)^-1 [i w (c_t fr - Cr q0) + w^2 Mr q0] with
     # q0 = T^T H(0) and Z(w) = Kr - w^2 Mr + i w Cr.  Its norm bounds every DOF's change; add
-    # the round-off floor of the two solves (tol0 ||H(0)||).
+    # the round-off floor of the two solves (tol0 ||H(0)||).  (Physically the O(w) term is
+    # ~0: in the quasi-static motion the mesh damper sees no relative motion, c_t fr = Cr q0.)
     q0 = T.T @ H0
     for w in (1e-6, 1e-3):
         Z = Kr - w**2 * Mr + 1j * w * Cr
@@ -520,7 +523,7 @@ def test_response_psd_integrates_to_mean_square():
     #    |E| <= (b - a) h^2 / 12 max|f''|, f = |H|^2 S smooth on the closed band (the grid ends
     #    on the band edges, so the jump of S there is never straddled).  max|f''| is taken from
     #    the second differences of the samples, with a factor 2 for the grid missing the peak;
-    #    the result is ~2e-7 relative (loose: the observed error is ~1e-11).
+    #    the result is ~4e-7 relative (loose: the observed error is ~1e-11).
     w = np.linspace(lo, hi, 2**16 + 1)
     h = w[1] - w[0]
     psd = response_psd(system, spec, w)

@@ -87,14 +87,14 @@ def test_sweep_with_callable_spectrum_goes_point_by_point():
 
 
 def test_ill_conditioned_points_are_recomputed_in_place(monkeypatch):
-    """The re-do path (eigenvector condition above MAX_CONDITION) keeps every point in place.
+    """The re-do path (error bound above MAX_BOUND) keeps every point in place.
 
     Lowering the sweep's threshold to 0 sends every point down that path; each must still
     equal its own single evaluation (so the index bookkeeping of the re-do loop is right).
     """
     base = GearParams()
     values = sweep_values(1e6, 1e9, 7, spacing=Spacing.LOG)
-    monkeypatch.setattr(sweep_module, "MAX_CONDITION", 0.0)
+    monkeypatch.setattr(sweep_module, "MAX_BOUND", 0.0)
     got = sweep(base, "k_y1", values, WHITE)
     np.testing.assert_allclose(got.mean_square, _point_by_point(base, "k_y1", values, WHITE),
                                rtol=RTOL, atol=0)
@@ -141,9 +141,6 @@ def test_sweep_values_refuses(name):
         sweep_values(**BAD_VALUES[name])
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "sweep_values evaluates int(num) before checking it: num=nan raises a bare ValueError "
-    "and num=inf an OverflowError instead of InputError"))
 @pytest.mark.parametrize("num", [math.nan, math.inf], ids=["nan", "inf"])
 def test_sweep_values_refuses_non_finite_num(num):
     with pytest.raises(InputError):
@@ -189,9 +186,6 @@ def test_damping_range_may_start_at_zero():
     assert np.all(np.isfinite(got.mean_square)) and np.all(got.mean_square > 0)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "sweep() with no values raises numpy's 'zero-size array to reduction operation minimum' "
-    "ValueError (from vals.min()) instead of an InputError or an empty result"))
 def test_empty_value_array_is_refused_or_empty():
     try:
         got = sweep(GearParams(), "k_y1", np.array([]), WHITE)
