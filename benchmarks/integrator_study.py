@@ -447,7 +447,10 @@ def orders(cases: list[dict]) -> dict:
 
 # --------------------------------------------------------------------------- figure
 def figure(cases: list[dict], limits: dict, path: Path, title: str) -> None:
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 5.6), constrained_layout=True)
+    from matplotlib.lines import Line2D
+
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13.5, 5.8), constrained_layout=True)
+    handles = []
     for integ in INTEGRATORS:
         cs = sorted((c for c in cases if c["integrator"] == integ.value),
                     key=lambda c: c["timestep_s"])
@@ -459,42 +462,46 @@ def figure(cases: list[dict], limits: dict, path: Path, title: str) -> None:
         be = np.array([abs(c["expected"]["integration"]["y1"]) for c in cs])
         w = np.array([c["wall_s_per_simulated_s"] for c in cs])
         col, mk = COLOURS[integ], MARKERS[integ]
-        ax.loglog(h, b, "-", marker=mk, color=col, lw=2, ms=7,
-                  label=f"{integ.value}: MC vs exact steady state (as tests)")
-        ax.loglog(h, bi, ":", marker=mk, color=col, lw=1.3, ms=5, mfc="white",
-                  label=f"{integ.value}: same, transient residue removed")
-        ax.loglog(h, be, "-", color=col, lw=5, alpha=0.25,
-                  label=f"{integ.value}: ensemble expectation (frequency domain)")
+        ax.loglog(h, be, "-", color=col, lw=6, alpha=0.25, solid_capstyle="round")
+        ax.loglog(h, b, "-", marker=mk, color=col, lw=1.8, ms=7)
+        ax.loglog(h, bi, ":", marker=mk, color=col, lw=1.3, ms=5, mfc="white")
         lim = limits[integ.value]["mujoco_map_s"] * 1e6
         ax.axvline(lim, color=col, ls="--", lw=1.3)
         ax.annotate(f"{integ.value} stability limit {lim:.2f} µs", (lim, 0.03), xytext=(-3, 0),
                     textcoords="offset points", rotation=90, ha="right", va="bottom",
                     color=col, fontsize=8.5, xycoords=("data", "axes fraction"))
-        ax2.loglog(w, b, "-", marker=mk, color=col, lw=2, ms=7, label=integ.value)
-        ax2.loglog(w, be, "-", color=col, lw=5, alpha=0.25)
-        for c, x, y in zip(cs, w, b):
-            ax2.annotate(f"{c['timestep_us']:g} µs", (x, y), xytext=(5, 3),
+        ax2.loglog(w, be, "-", color=col, lw=6, alpha=0.25, solid_capstyle="round")
+        ax2.loglog(w, b, "-", marker=mk, color=col, lw=1.8, ms=7)
+        for c, x, y in zip(cs, w, be):
+            ax2.annotate(f"{c['timestep_us']:g}", (x, y), xytext=(4, -11),
                          textcoords="offset points", fontsize=8, color=col)
+        handles.append(Line2D([], [], color=col, marker=mk, lw=1.8, label=integ.value))
+    styles = [
+        Line2D([], [], color="k", marker="o", lw=1.8,
+               label="MC vs exact steady state, mean of rollouts (as the tests)"),
+        Line2D([], [], color="k", marker="o", mfc="white", ls=":", lw=1.3,
+               label="same, start-up transient residue removed"),
+        Line2D([], [], color="k", lw=6, alpha=0.25, label="ensemble expectation (frequency domain)"),
+    ]
+    R = cases[0]["rollouts"]
     tr = float(np.sqrt(np.mean([np.mean(np.square(c["transient_residue_per_rollout"]["y1"]))
-                                for c in cases])) / math.sqrt(cases[0]["rollouts"]))
+                                for c in cases])) / math.sqrt(R))
     for a in (ax, ax2):
         a.axhline(TEST_BOUND, color="k", lw=1, ls="-.")
         a.axhline(tr, color="grey", lw=1.2, ls=(0, (1, 2)))
         a.grid(True, which="both", alpha=0.3)
-        a.text(0.01, TEST_BOUND * 1.12, "test bound 2e-3 (tests/test_montecarlo.py)",
+        a.text(0.01, TEST_BOUND * 1.15, "test bound 2e-3 (tests/test_montecarlo.py)",
                fontsize=8.5, transform=a.get_yaxis_transform())
-        a.text(0.01, tr * 1.12, f"transient residue, rms over rollouts / sqrt(R) ({tr:.1e})",
+        a.text(0.01, tr * 1.15, f"transient residue of a {R}-rollout mean (rms, {tr:.1e})",
                fontsize=8.5, color="dimgrey", transform=a.get_yaxis_transform())
+        a.set_ylim(1e-9, 3e-2)
+        a.set_ylabel("|relative bias| of the mean square of y1 [-]")
     ax.set_xlabel("timestep dt [µs]")
-    ax.set_ylabel("|relative bias| of the mean square of y1 [-]")
     ax.set_title("Bias vs timestep (dashed verticals: MuJoCo stability limits)", fontsize=10.5)
-    ax.legend(fontsize=7.5, loc="lower right", ncol=1, framealpha=0.9)
-    ax.set_ylim(1e-9, 3e-2)
+    ax.legend(handles=handles + styles, fontsize=8, loc="lower right", framealpha=0.92)
     ax2.set_xlabel("wall time per simulated second of one rollout [s] (2 threads)")
-    ax2.set_ylabel("|relative bias| of the mean square of y1 [-]")
-    ax2.set_title("Accuracy vs cost (thick pale lines: ensemble expectation)", fontsize=10.5)
-    ax2.legend(fontsize=9, loc="lower left")
-    ax2.set_ylim(1e-9, 3e-2)
+    ax2.set_title("Accuracy vs cost (labels: dt in µs)", fontsize=10.5)
+    ax2.legend(handles=handles, fontsize=9, loc="lower left", framealpha=0.92)
     fig.suptitle(title, fontsize=10)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=130)

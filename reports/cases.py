@@ -42,7 +42,7 @@ FULL = ReportSize("full", fig4_points=6, fig4_rollouts=24, fig4_duration_s=1.0,
                   spot_rollouts=8, spot_duration_s=1.0)
 QUICK = ReportSize("quick", fig4_points=4, fig4_rollouts=16, fig4_duration_s=0.3,
                    table3_rollouts=8, table3_duration_s=0.5,
-                   spot_rollouts=4, spot_duration_s=0.3)
+                   spot_rollouts=8, spot_duration_s=0.25)
 
 
 def log(message: str) -> None:

@@ -66,8 +66,10 @@ def fig4(d: dict) -> bytes:
 def fig6a(d: dict) -> bytes:
     fig, ax = plt.subplots(figsize=(7.5, 4))
     f = np.asarray(d["f_hz"])
-    ax.fill_between(f, np.maximum(d["mc_lo"], 1e-40), d["mc_hi"], color="C3", alpha=0.25,
-                    label="MC 95 % band")
+    # a t-interval of a PSD can dip below zero where rollouts disagree; on a log axis the
+    # band is drawn down to 1 % of the estimate there
+    lo = np.maximum(d["mc_lo"], 0.01 * np.asarray(d["mc_psd"]))
+    ax.fill_between(f, lo, d["mc_hi"], color="C3", alpha=0.25, label="MC 95 % band")
     ax.semilogy(f, d["mc_psd"], color="C3", lw=1, label="MC Welch PSD of y1")
     ax.semilogy(f, d["analytic_psd"], color="k", lw=1.2, ls="--", label="analytic |H|^2 S")
     ax.set_xlim(0, f.max())
