@@ -5,25 +5,26 @@ Run from the repository root::
     python benchmarks/integrator_study.py            # full study (about 4-6 min on 2 cores)
     python benchmarks/integrator_study.py --quick    # small grid, for debugging (< 1 min)
 
-Time domain (what the brief and ``tests/test_montecarlo.py`` call the bias)
---------------------------------------------------------------------------
+Time domain (the bias as ``tests/test_montecarlo.py`` measures it)
+-----------------------------------------------------------------
 For every (integrator, timestep) the script runs :func:`gearmj.montecarlo.run_ensemble`
-with a band-limited white error and compares each rollout's mean square with references
-computed for *the same error realisation* at *the same sample times*, so the sampling error
-of the Monte Carlo does not enter.  Three references split the difference into parts:
+(default start: each rollout begins on the exact stationary state of its own realisation,
+no transient discarded) with a band-limited white error, and compares each rollout's mean
+square with references computed for *the same error realisation* at *the same sample
+times*, so the sampling error of the Monte Carlo does not enter.  References:
 
-``ss``    exact continuous-time steady-state response (the yardstick of the tests, which
-          use ``gearmj.reference.line_response``; here the identical sum of lines is
-          evaluated with one FFT per rollout and checked against ``line_response``).
-          ``bias`` = MC vs ``ss``: the total that the tests see.
-``rest``  exact continuous-time response *from rest* = ``ss`` + the free response that
-          starts the run from zero state.  ``rest`` vs ``ss`` = the residue of the start-up
-          transient left after ``transient_s`` is discarded.
-``zoh``   exact solution (modal, from rest) of the ODE driven by the force MuJoCo actually
-          receives: held over each step at its step-midpoint value.  ``zoh`` vs ``rest`` =
-          error of holding the input; MC vs ``zoh`` = error of MuJoCo's discretisation.
-
-``integration`` = MC vs ``rest``: the bias with the transient residue taken out.
+``ss``     exact continuous-time steady-state response (the yardstick of the tests,
+           ``gearmj.reference.line_response``; here the identical sum of lines is evaluated
+           with one FFT per rollout and checked against ``line_response``).
+           ``bias`` = MC vs ``ss``: the total the tests see.
+``start``  exact continuous-time response from the rollout's own initial state: ``ss`` for
+           a stationary start; ``ss`` + the free response from zero state for a start at
+           rest (``Start.REST``, extra runs).  ``start`` vs ``ss`` = the residue of the
+           start-up transient left after ``transient_s`` is discarded.
+``zoh``    exact (modal) solution from the same initial state of the ODE driven by the
+           force MuJoCo actually receives: held over each step at its step-midpoint value.
+           ``zoh`` vs ``start`` = error of holding the input; MC vs ``zoh`` = error of
+           MuJoCo's discretisation of the ODE.
 
 Frequency domain (ensemble expectation, no realisation at all)
 --------------------------------------------------------------
@@ -71,8 +72,9 @@ from analytic.system import LinearSystem  # noqa: E402
 from gearmj.extract import extract_system  # noqa: E402
 from gearmj.integrator import DEFAULT_TIMESTEP_S, stability_limit_s  # noqa: E402
 from gearmj.model import Integrator, build_model  # noqa: E402
-from gearmj.montecarlo import MonteCarloConfig, MonteCarloRun, realisation, run_ensemble  # noqa: E402
-from gearmj.reference import line_response  # noqa: E402
+from gearmj.montecarlo import (MonteCarloConfig, MonteCarloRun, Start, realisation,  # noqa: E402
+                               run_ensemble)
+from gearmj.reference import line_response, steady_state  # noqa: E402
 from gearmj.signals import ErrorSignal  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -94,6 +96,8 @@ QUICK_GRID_US = {
 COLOURS = {Integrator.EULER: "tab:red", Integrator.RK4: "tab:blue",
            Integrator.IMPLICITFAST: "tab:green"}
 MARKERS = {Integrator.EULER: "s", Integrator.RK4: "o", Integrator.IMPLICITFAST: "^"}
+#: extra runs started at rest (Start.REST, default transient), for the start-up residue
+REST_CASES_US = ((Integrator.RK4, 10.0), (Integrator.RK4, 5.0))
 TEST_BOUND = 2e-3  # tests/test_montecarlo.py: |bias| <= 2e-3 relative at the default
 PARTS = ("bias", "transient_residue", "input_hold", "discretisation", "integration")
 
@@ -135,15 +139,20 @@ class ModalModel:
             out[s:s + 65536] = np.real(ph @ self.out.T)
         return out
 
-    def zoh_response(self, s: np.ndarray, dt: float) -> np.ndarray:
-        """Exact response from rest to ``s[n]`` held over step ``n``; row ``n`` is t=(n+1) dt."""
+    def zoh_response(self, s: np.ndarray, dt: float, z0: np.ndarray) -> np.ndarray:
+        """Exact response from state ``z0`` at t = 0 to ``s[n]`` held over step ``n``.
+
+        Row ``n`` is the displacement at ``t = (n + 1) dt`` (the Monte Carlo's state index).
+        """
         beta = self.Vinv @ self.b
+        eta0 = self.Vinv @ z0
         mu = np.exp(self.lam * dt)
         gain = (mu - 1.0) / self.lam * beta
         eta = np.empty((s.size, self.lam.size), complex)
         sc = s.astype(complex)
         for k in range(self.lam.size):
-            eta[:, k] = scipy.signal.lfilter([gain[k]], [1.0, -mu[k]], sc)
+            eta[:, k] = scipy.signal.lfilter([gain[k]], [1.0, -mu[k]], sc,
+                                             zi=[mu[k] * eta0[k]])[0]
         return np.real(eta @ self.out.T)
 
 
@@ -172,26 +181,24 @@ def steady_state_fft(system: LinearSystem, sig: ErrorSignal, first: int, count: 
     return np.real(rot[:, None] * per[(j + 1) % N])
 
 
-def steady_state_initial(system: LinearSystem, modal: ModalModel, sig: ErrorSignal) -> np.ndarray:
-    """Modal-basis state ``[q, q']`` of the steady-state response at t = 0."""
-    c = line_coefficients(system, sig)
-    x0 = np.real(c.sum(axis=0))
-    v0 = np.real((1j * sig.line_omega_rad_s[:, None] * c).sum(axis=0))
-    q0, qd0 = modal.T.T @ x0, modal.T.T @ v0
-    if np.linalg.norm(modal.T @ q0 - x0) > 1e-9 * np.linalg.norm(x0):
-        raise RuntimeError("steady-state response has a rigid-body component")
-    return np.concatenate([q0, qd0])
+def to_modal_state(modal: ModalModel, x: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``[q, q']`` of a state with no rigid-body component."""
+    q, qd = modal.T.T @ x, modal.T.T @ v
+    scale = np.linalg.norm(x) + 1e-300
+    if np.linalg.norm(modal.T @ q - x) > 1e-9 * scale:
+        raise RuntimeError("state has a rigid-body component")
+    return np.concatenate([q, qd])
 
 
 def reference_mean_squares(system: LinearSystem, modal: ModalModel, spectrum,
                            run: MonteCarloRun) -> dict[str, np.ndarray]:
-    """Per-rollout mean squares (R, n) of the three references at the run's sample times."""
+    """Per-rollout mean squares (R, n) of the references at the run's own sample times."""
     cfg = run.config
     dt = cfg.timestep_s
     n_kept = run.stats.samples
     first = run.n_steps - n_kept              # state index of the first kept sample
     t = (first + 1 + np.arange(n_kept)) * dt  # as tests/test_montecarlo.py::_exact_rollout_ms
-    ss, rest, zoh, check = [], [], [], 0.0
+    ss, start, zoh, check = [], [], [], 0.0
     for i in range(run.completed):
         sig = realisation(spectrum, cfg, i)
         x_ss = steady_state_fft(system, sig, first, n_kept)
@@ -200,16 +207,28 @@ def reference_mean_squares(system: LinearSystem, modal: ModalModel, spectrum,
         direct = line_response(system, sig, t[pick])
         scale = np.sqrt(np.mean(x_ss ** 2, axis=0))
         check = max(check, float(np.max(np.abs(x_ss[pick] - direct) / scale)))
-        x_free = modal.free_response(-steady_state_initial(system, modal, sig), t)
+        z_ss0 = to_modal_state(modal, *steady_state(system, sig))
+        # the Monte Carlo's own initial state (run_ensemble: Start.STATIONARY or Start.REST)
+        z_init = z_ss0 if cfg.start is Start.STATIONARY else np.zeros_like(z_ss0)
+        x_start = x_ss + modal.free_response(z_init - z_ss0, t) if cfg.start is Start.REST else x_ss
         e, ed = sig.sample(0, run.n_steps)  # exactly the midpoint samples MuJoCo was fed
-        x_zoh = modal.zoh_response(-(system.k_t * e + system.c_t * ed), dt)[first:]
+        x_zoh = modal.zoh_response(-(system.k_t * e + system.c_t * ed), dt, z_init)[first:]
         ss.append(np.mean(x_ss ** 2, axis=0))
-        rest.append(np.mean((x_ss + x_free) ** 2, axis=0))
+        start.append(np.mean(x_start ** 2, axis=0))
         zoh.append(np.mean(x_zoh ** 2, axis=0))
     if check > 1e-9:
         raise RuntimeError(f"FFT steady state differs from line_response by {check:.2e}")
-    return {"ss": np.array(ss), "rest": np.array(rest), "zoh": np.array(zoh),
+    return {"ss": np.array(ss), "start": np.array(start), "zoh": np.array(zoh),
             "fft_vs_line_response": check}
+
+
+def rigid_excursion(system: LinearSystem, run: MonteCarloRun) -> float:
+    """Largest rigid-body rotation of rollout 0 (its trace) relative to the theta_1 rms."""
+    phi0, _ = elastic_basis(system)          # mass-normalised
+    r = run.trace @ (system.M @ phi0)        # modal coordinate of the rigid rotation
+    k = system.dofs.index("theta_1")
+    rms = np.sqrt(np.mean(run.trace[:, k] ** 2))
+    return float(np.max(np.abs(r * phi0[k])) / rms)
 
 
 # --------------------------------------------------------------------------- frequency domain
@@ -287,14 +306,46 @@ def spectral_radius(integ: Integrator, dt: float, system: LinearSystem) -> float
 
 
 def mujoco_limit(integ: Integrator, system: LinearSystem, guess: float) -> float:
-    """Largest dt with spectral radius of MuJoCo's own map <= 1 (bisection, 1e-4 relative)."""
+    """Largest dt with spectral radius of MuJoCo's own map <= 1 (bisection, 1e-7 relative)."""
     lo, hi = 0.8 * guess, 1.2 * guess
     if spectral_radius(integ, lo, system) > 1 + 1e-9 or spectral_radius(integ, hi, system) <= 1 + 1e-9:
         raise RuntimeError(f"{integ.value}: stability limit not bracketed near {guess:g} s")
-    while hi / lo > 1 + 1e-4:
+    while hi / lo > 1 + 1e-7:
         mid = math.sqrt(lo * hi)
         lo, hi = (mid, hi) if spectral_radius(integ, mid, system) <= 1 + 1e-9 else (lo, mid)
     return lo
+
+
+def semi_implicit_map(system: LinearSystem, dt: float, c_implicit: np.ndarray) -> tuple[np.ndarray, ...]:
+    """``(M + h Ci)(v' - v) = h (-K x - C v + J s)``, ``x' = x + h v'`` (DOF order)."""
+    n = system.n
+    N = system.M + dt * c_implicit
+    G = dt * np.linalg.solve(N, np.hstack([-system.K, -system.C]))
+    V = np.hstack([np.zeros((n, n)), np.eye(n)]) + G
+    X = np.hstack([np.eye(n), np.zeros((n, n))]) + dt * V
+    qv = dt * np.linalg.solve(N, system.J)
+    return np.vstack([X, V]), np.concatenate([dt * qv, qv])
+
+
+def damping_treatment(system: LinearSystem, dt: float = 1e-5) -> dict:
+    """Which damping MuJoCo treats implicitly: identified map vs candidate models.
+
+    Returns the largest relative difference of ``P`` and ``Q`` from each model.
+    """
+    gm = build_model()
+    c_joint = np.diag(gm.model.dof_damping[gm.qvel_index])
+    models = {"Euler": {"joint damping implicit": c_joint},
+              "implicitfast": {"all damping implicit": system.C,
+                               "diagonal of the damping matrix implicit": np.diag(np.diag(system.C))}}
+    out: dict = {"timestep_s": dt}
+    for name, cands in models.items():
+        P, Q = one_step_map(Integrator.parse(name), dt, system)
+        out[name] = {}
+        for label, ci in cands.items():
+            Pm, Qm = semi_implicit_map(system, dt, ci)
+            out[name][label] = float(max(np.abs(Pm - P).max() / np.abs(P).max(),
+                                         np.abs(Qm - Q).max() / np.abs(Q).max()))
+    return out
 
 
 class ExpectedBias:
@@ -347,41 +398,42 @@ def rel(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def one_case(spectrum, integ: Integrator, dt: float, args, system, modal, dofs,
-             expected: ExpectedBias) -> dict:
+             expected: ExpectedBias | None, start: Start = Start.STATIONARY) -> dict:
     cfg = MonteCarloConfig(rollouts=args.rollouts, duration_s=args.duration, timestep_s=dt,
                            integrator=integ, threads=args.threads, seed=args.seed,
-                           check_stability=True)
+                           start=start, trace_s=args.duration, check_stability=True)
     run = run_ensemble(spectrum, cfg)
     t0 = time.perf_counter()
     ref = reference_mean_squares(system, modal, spectrum, run)
-    exp_parts = expected.parts(integ, dt)
+    exp_parts = expected.parts(integ, dt) if expected is not None else None
     t_ref = time.perf_counter() - t0
     ms = run.stats.mean_square
     parts = {
-        "bias": rel(ms, ref["ss"]),                      # what the tests measure
-        "transient_residue": rel(ref["rest"], ref["ss"]),
-        "input_hold": rel(ref["zoh"], ref["rest"]),
+        "bias": rel(ms, ref["ss"]),                          # what the tests measure
+        "transient_residue": rel(ref["start"], ref["ss"]),   # 0 for a stationary start
+        "input_hold": rel(ref["zoh"], ref["start"]),
         "discretisation": rel(ms, ref["zoh"]),
-        "integration": rel(ms, ref["rest"]),             # bias with the transient removed
+        "integration": rel(ms, ref["start"]),                # bias less the transient residue
     }
     R = run.completed
     rec = {
         "integrator": integ.value, "timestep_s": dt, "timestep_us": round(dt * 1e6, 9),
+        "start": run.config.start.value, "transient_s": run.config.transient_s,
         "rollouts": R, "n_steps": run.n_steps, "samples": run.stats.samples,
-        "transient_s": run.config.transient_s,
         "elapsed_s": run.elapsed_s, "reference_s": t_ref,
         "steps_per_second_as_run": run.steps_per_second,
         "fft_vs_line_response_max_rel": ref["fft_vs_line_response"],
+        "rigid_rotation_max_over_theta1_rms": rigid_excursion(system, run),
     }
     for name, val in parts.items():
         rec[name] = {d: float(val[:, dofs.index(d)].mean()) for d in REPORTED}
         rec[name + "_sd_between_rollouts"] = (
             {d: float(val[:, dofs.index(d)].std(ddof=1)) for d in REPORTED} if R > 1 else None)
         rec[name + "_per_rollout"] = {d: val[:, dofs.index(d)].tolist() for d in REPORTED}
-    rec["expected"] = {p: {d: float(v[dofs.index(d)]) for d in REPORTED}
-                       for p, v in exp_parts.items()}
-    rec["mean_square_exact_m2_or_rad2"] = {d: float(ref["ss"][:, dofs.index(d)].mean())
-                                           for d in REPORTED}
+    if exp_parts is not None:
+        rec["expected"] = {p: {d: float(v[dofs.index(d)]) for d in REPORTED}
+                           for p, v in exp_parts.items()}
+    rec["mean_square_exact"] = {d: float(ref["ss"][:, dofs.index(d)].mean()) for d in REPORTED}
     return rec
 
 
@@ -446,7 +498,7 @@ def orders(cases: list[dict]) -> dict:
 
 
 # --------------------------------------------------------------------------- figure
-def figure(cases: list[dict], limits: dict, path: Path, title: str) -> None:
+def figure(cases: list[dict], rest_cases: list[dict], limits: dict, path: Path, title: str) -> None:
     from matplotlib.lines import Line2D
 
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13.5, 5.8), constrained_layout=True)
@@ -458,50 +510,51 @@ def figure(cases: list[dict], limits: dict, path: Path, title: str) -> None:
             continue
         h = np.array([c["timestep_us"] for c in cs])
         b = np.array([abs(c["bias"]["y1"]) for c in cs])
-        bi = np.array([abs(c["integration"]["y1"]) for c in cs])
         be = np.array([abs(c["expected"]["integration"]["y1"]) for c in cs])
         w = np.array([c["wall_s_per_simulated_s"] for c in cs])
         col, mk = COLOURS[integ], MARKERS[integ]
         ax.loglog(h, be, "-", color=col, lw=6, alpha=0.25, solid_capstyle="round")
         ax.loglog(h, b, "-", marker=mk, color=col, lw=1.8, ms=7)
-        ax.loglog(h, bi, ":", marker=mk, color=col, lw=1.3, ms=5, mfc="white")
         lim = limits[integ.value]["mujoco_map_s"] * 1e6
         ax.axvline(lim, color=col, ls="--", lw=1.3)
-        ax.annotate(f"{integ.value} stability limit {lim:.2f} µs", (lim, 0.03), xytext=(-3, 0),
-                    textcoords="offset points", rotation=90, ha="right", va="bottom",
-                    color=col, fontsize=8.5, xycoords=("data", "axes fraction"))
+        ax.annotate(f"{lim:.2f} µs", (lim, 0.985), xytext=(-3, 0), textcoords="offset points",
+                    rotation=90, ha="right", va="top", color=col, fontsize=8.5,
+                    xycoords=("data", "axes fraction"))
         ax2.loglog(w, be, "-", color=col, lw=6, alpha=0.25, solid_capstyle="round")
         ax2.loglog(w, b, "-", marker=mk, color=col, lw=1.8, ms=7)
         for c, x, y in zip(cs, w, be):
             ax2.annotate(f"{c['timestep_us']:g}", (x, y), xytext=(4, -11),
                          textcoords="offset points", fontsize=8, color=col)
-        handles.append(Line2D([], [], color=col, marker=mk, lw=1.8, label=integ.value))
+        handles.append(Line2D([], [], color=col, marker=mk, lw=1.8,
+                              label=f"{integ.value} (stability limit {lim:.2f} µs)"))
     styles = [
         Line2D([], [], color="k", marker="o", lw=1.8,
-               label="MC vs exact steady state, mean of rollouts (as the tests)"),
-        Line2D([], [], color="k", marker="o", mfc="white", ls=":", lw=1.3,
-               label="same, start-up transient residue removed"),
+               label="MC vs exact response, mean of rollouts (as the tests)"),
         Line2D([], [], color="k", lw=6, alpha=0.25, label="ensemble expectation (frequency domain)"),
     ]
     R = cases[0]["rollouts"]
-    tr = float(np.sqrt(np.mean([np.mean(np.square(c["transient_residue_per_rollout"]["y1"]))
-                                for c in cases])) / math.sqrt(R))
-    for a in (ax, ax2):
+    tr = (float(np.sqrt(np.mean([np.mean(np.square(c["transient_residue_per_rollout"]["y1"]))
+                                 for c in rest_cases])) / math.sqrt(R)) if rest_cases else None)
+    for a, xt, ha in ((ax, 0.01, "left"), (ax2, 0.99, "right")):
         a.axhline(TEST_BOUND, color="k", lw=1, ls="-.")
-        a.axhline(tr, color="grey", lw=1.2, ls=(0, (1, 2)))
         a.grid(True, which="both", alpha=0.3)
-        a.text(0.01, TEST_BOUND * 1.15, "test bound 2e-3 (tests/test_montecarlo.py)",
-               fontsize=8.5, transform=a.get_yaxis_transform())
-        a.text(0.01, tr * 1.15, f"transient residue of a {R}-rollout mean (rms, {tr:.1e})",
-               fontsize=8.5, color="dimgrey", transform=a.get_yaxis_transform())
-        a.set_ylim(1e-9, 3e-2)
+        a.text(xt, TEST_BOUND * 1.15, "test bound 2e-3 (tests/test_montecarlo.py)",
+               fontsize=8.5, ha=ha, transform=a.get_yaxis_transform())
+        if tr is not None:
+            a.axhline(tr, color="grey", lw=1.2, ls=(0, (1, 2)))
+            a.text(xt, tr * 1.15, f"start at rest + default transient: residue of a "
+                   f"{R}-rollout mean (rms {tr:.1e})", fontsize=8.5, color="dimgrey", ha=ha,
+                   transform=a.get_yaxis_transform())
+        a.set_ylim(1e-9, 1e-1)
         a.set_ylabel("|relative bias| of the mean square of y1 [-]")
     ax.set_xlabel("timestep dt [µs]")
     ax.set_title("Bias vs timestep (dashed verticals: MuJoCo stability limits)", fontsize=10.5)
     ax.legend(handles=handles + styles, fontsize=8, loc="lower right", framealpha=0.92)
     ax2.set_xlabel("wall time per simulated second of one rollout [s] (2 threads)")
     ax2.set_title("Accuracy vs cost (labels: dt in µs)", fontsize=10.5)
-    ax2.legend(handles=handles, fontsize=9, loc="lower left", framealpha=0.92)
+    ax2.legend(handles=[Line2D([], [], color=COLOURS[i], marker=MARKERS[i], lw=1.8,
+                               label=i.value) for i in INTEGRATORS],
+               fontsize=9, loc="lower left", framealpha=0.92)
     fig.suptitle(title, fontsize=10)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=130)
@@ -540,6 +593,8 @@ def main(argv: list[str] | None = None) -> int:
     modal = ModalModel(system)
     expected = ExpectedBias(system, spectrum, modal)
     dofs = list(system.dofs)
+    treatment = damping_treatment(system)
+    print(f"identified maps vs models (max rel. difference): {treatment}", flush=True)
     limits = {}
     for integ in grid:
         gm = build_model(integrator=integ)
@@ -565,6 +620,15 @@ def main(argv: list[str] | None = None) -> int:
                   f"th1 {b['theta_1']:+.3e} th2 {b['theta_2']:+.3e} | transient-free y1 "
                   f"{rec['integration']['y1']:+.3e} expected {e['y1']:+.3e} "
                   f"[mc {rec['elapsed_s']:.1f} s, ref {rec['reference_s']:.1f} s]", flush=True)
+    # start from rest with the default transient: what the residue of the start-up is
+    rest_cases = []
+    for integ, h_us in REST_CASES_US:
+        rec = one_case(spectrum, integ, h_us * 1e-6, args, system, modal, dofs, None, Start.REST)
+        rest_cases.append(rec)
+        print(f"REST start {integ.value} dt={h_us:g} us, transient {rec['transient_s']:.4f} s: "
+              f"bias y1 {rec['bias']['y1']:+.3e}, transient residue y1 "
+              f"{rec['transient_residue']['y1']:+.3e} (sd between rollouts "
+              f"{rec['transient_residue_sd_between_rollouts']['y1']:.1e})", flush=True)
     time_cases(spectrum, cases, args)
     for c in cases:
         print(f"{c['integrator']:>12} dt={c['timestep_us']:5.2f} us  {c['steps_per_second']:.3g} "
@@ -591,7 +655,9 @@ def main(argv: list[str] | None = None) -> int:
         "highest_natural_frequency_hz": float(r.natural_frequencies_hz[-1]),
         "quadrature_error_expected": expected.quadrature_error,
         "stability_limits": limits,
+        "damping_treatment_identified": treatment,
         "cases": cases,
+        "rest_start_cases": rest_cases,
         "orders": ords,
         "wall_time_s": wall,
         "load_average_start_end": [load0, list(os.getloadavg())],
@@ -601,7 +667,7 @@ def main(argv: list[str] | None = None) -> int:
     }
     json_path.parent.mkdir(parents=True, exist_ok=True)
     json_path.write_text(json.dumps(out, indent=1) + "\n")
-    figure(cases, limits, fig_path,
+    figure(cases, rest_cases, limits, fig_path,
            f"Table 1 gear pair, band-limited white error 0-200 Hz (sd 1 µm), {args.rollouts} "
            f"rollouts x {args.duration:g} s, seed {args.seed}: MC mean square vs the exact "
            f"response to the same realisations")

@@ -16,8 +16,9 @@ exactly like the built-in springs.  ``k``, ``e`` and ``e'`` are held over the st
 midpoint value, as in the linear path; with ``B`` irrelevant (no contact loss) the two paths
 give the same trajectory to round-off.
 
-Speed: a Python ``mj_step`` loop plus four Python callbacks per step; measured about 8x
-slower than the single-thread linear rollout (docs/loaded.md).  ``mjcb_passive`` is process
+Speed: a Python ``mj_step`` loop plus four Python callbacks per step, one rollout at a
+time; measured 13-22 thousand steps/s against 45-95 thousand for the single-thread linear
+rollout, i.e. 3-7x slower (median 4x; docs/loaded.md).  ``mjcb_passive`` is process
 global: :func:`passive_callback` installs it for one run and restores the previous one;
 other MjData are forwarded to the previous callback.  Do not simulate in other threads
 while it is installed.

@@ -37,7 +37,21 @@ def register(sub) -> None:
     p.add_argument("--chunk", type=int, default=5000, help="steps per rollout call")
     p.add_argument("--out", metavar="DIR", help="write mc_result.json and mc_result.npz")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    g = p.add_argument_group("loaded gear pair (issue 6; no analytic counterpart)")
+    g.add_argument("--mesh-stiffness", default=None, metavar="constant|rectangular|table:FILE",
+                   help="mesh stiffness over a mesh cycle (default: constant k_t, linear model)")
+    g.add_argument("--speed-rpm", type=float, default=1800.0, help="input speed [rpm]")
+    g.add_argument("--input-torque", type=float, default=0.0, help="motor torque M1 [N m]")
+    g.add_argument("--load-torque", type=float, default=None,
+                   help="load torque M2 [N m] (default balanced: M1 R_b2 / R_b1, ERRATA #11)")
+    g.add_argument("--backlash", type=float, default=None,
+                   help="backlash along the line of action [m] (Table 1: 4e-5); piecewise mesh")
     p.set_defaults(run=_mc)
+
+
+def _loaded(args: argparse.Namespace) -> bool:
+    return (args.mesh_stiffness is not None or args.input_torque != 0.0
+            or args.load_torque is not None or args.backlash is not None)
 
 
 def _mc(args: argparse.Namespace) -> int:
@@ -54,8 +68,10 @@ def _mc(args: argparse.Namespace) -> int:
         timestep_s=args.timestep, integrator=integrator, threads=args.threads,
         seed=args.seed, chunk_steps=args.chunk)
     gm = build_model(params)
-    analytic = mean_square(extract_system(gm), spectrum)
     bar = ProgressBar("gearmj mc", enabled=not args.quiet)
+    if _loaded(args):
+        return _mc_loaded(args, params, spectrum, config, gm, bar)
+    analytic = mean_square(extract_system(gm), spectrum)
     run = run_ensemble(spectrum, config, model=gm, progress=bar)
     result = summarise(run, analytic_rms=dict(zip(analytic.dofs, map(float, analytic.rms))))
     if run.interrupted:
@@ -77,3 +93,32 @@ def _mc(args: argparse.Namespace) -> int:
               f"dt={config.timestep_s:g} s, transient {run.config.transient_s:.4g} s, "
               f"{run.steps_per_second:,.0f} steps/s")
     return 130 if run.interrupted else 0
+
+
+def _mc_loaded(args, params, spectrum, config, gm, bar) -> int:
+    """Time-varying stiffness, torques and backlash (gearmj.loaded)."""
+    from .loaded import LoadedConfig, run_loaded
+    from .meshstiffness import parse_stiffness
+
+    lc = LoadedConfig(parse_stiffness(args.mesh_stiffness or "constant", params),
+                      speed_rpm=args.speed_rpm, input_torque_nm=args.input_torque,
+                      load_torque_nm=args.load_torque, backlash_m=args.backlash)
+    run = run_loaded(spectrum, config, lc, model=gm, progress=bar)
+    base = run.as_monte_carlo_run()
+    if base.interrupted:
+        print(f"gearmj mc: interrupted; keeping {base.completed} of {config.rollouts} "
+              "rollouts", file=sys.stderr)
+    if args.out:
+        for path in write_result(summarise(base), args.out):
+            print(f"wrote {path}", file=sys.stderr)
+    data = run.to_json()
+    if args.json:
+        print(dumps(data))
+    else:
+        rows = [[d, data["mean"][d], data["sd"][d], data["sd_ci95"][d][0], data["sd_ci95"][d][1],
+                 ", ".join(f"{f:.0f}" for f in data["spectrum_peaks_hz"][d])] for d in run.dofs]
+        print(format_table(["dof", "mean", "sd", "sd lo95", "sd hi95", "PSD peaks [Hz]"], rows))
+        print(f"\n{data['mesh_stiffness']['kind']} mesh stiffness; mesh frequency {data['mesh_frequency_hz']:g} Hz; "
+              f"contact-loss fraction {data['contact_loss_fraction']:.4g}; "
+              f"{data['steps_per_second']:,.0f} steps/s")
+    return 130 if base.interrupted else 0

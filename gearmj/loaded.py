@@ -23,7 +23,9 @@ at 200 N.m).  The *drive flank* is therefore in contact while ``d = delta + e > 
 backlash ``B`` the gap is ``-B <= d <= 0`` and the back flank touches for ``d < -B``.  Negative
 input torques are refused so that this convention always names the loaded flank.
 
-Start.  Each rollout starts at rest in the static equilibrium of the mean stiffness.  ``K``
+Start.  Each rollout starts at rest in the static equilibrium of the mean stiffness
+(``Start.REST`` whatever ``mc_config.start`` says; the default transient is the slowest
+mode's decay by 1e3, 0.137 s for Table 1).  ``K``
 is singular (rigid rotation ``phi``), so ``K x = F_static - M phi a`` is solved on the
 complement of ``phi`` (bordered system, ``phi . x = 0``, i.e. ``x = K^+ (...)``), where
 ``a = phi.F / phi.M phi`` is the rigid acceleration: zero for balanced torques (default
@@ -60,8 +62,8 @@ from .backlash import BacklashMesh, passive_callback, step_chunk
 from .extract import extract_system
 from .integrator import default_transient_s, stability_limit_s
 from .meshstiffness import MeshStiffness, mesh_frequency_hz
-from .model import MESH_TENDON, GearModel, build_model
-from .montecarlo import (MonteCarloConfig, MonteCarloRun, Progress, SimulationDiverged,
+from .model import MESH_TENDON, GearModel, Integrator, build_model
+from .montecarlo import (MonteCarloConfig, MonteCarloRun, Progress, SimulationDiverged, Start,
                          _check_warnings, realisation)
 from .output import jsonable
 from .stats import RolloutStats, StreamStats
@@ -214,8 +216,10 @@ class LoadedRun:
 
     def as_monte_carlo_run(self) -> MonteCarloRun:
         """The statistics as a :class:`MonteCarloRun` (for :func:`gearmj.results.summarise`)."""
-        return MonteCarloRun(self.config, self.stats, self.dofs, self.n_steps, self.elapsed_s,
-                             self.completed, self.interrupted, self.trace_t_s, self.trace)
+        return MonteCarloRun(config=self.config, stats=self.stats, dofs=self.dofs,
+                             n_steps=self.n_steps, elapsed_s=self.elapsed_s,
+                             completed=self.completed, interrupted=self.interrupted,
+                             trace_t_s=self.trace_t_s, trace=self.trace)
 
     def to_json(self) -> dict:
         """The ``gearmj mc --json`` keys plus the loaded-run figures."""
@@ -258,6 +262,8 @@ def run_loaded(spectrum: ErrorSpectrum, mc_config: MonteCarloConfig,
         ``progress(done_steps, total_steps)`` after every chunk.
     """
     lc, cfg = loaded_config, mc_config
+    if lc.backlash_m is not None and cfg.integrator not in (Integrator.RK4, Integrator.EULER):
+        raise InputError("--backlash needs --integrator RK4 or Euler (explicit mesh force)")
     p0 = model.params if model is not None else GearParams()
     k_mean = lc.stiffness.mean_n_per_m
     c_t = (p0.c_t if lc.mesh_damping_ratio is None
@@ -273,11 +279,13 @@ def run_loaded(spectrum: ErrorSpectrum, mc_config: MonteCarloConfig,
     if cfg.check_stability and cfg.timestep_s > limit:
         raise InputError(f"--timestep {cfg.timestep_s:g} s exceeds the stability limit "
                          f"{limit:.4g} s of {cfg.integrator.value} at the peak mesh stiffness")
+    # always Start.REST: the steady state of a parametrically excited train is not known in
+    # closed form, so the default transient is the slowest mode's decay (mean stiffness)
     transient = default_transient_s(system) if cfg.transient_s is None else cfg.transient_s
     if transient >= cfg.duration_s:
         raise InputError(f"--duration {cfg.duration_s:g} s must exceed the transient "
                          f"{transient:.4g} s")
-    cfg = dataclasses.replace(cfg, transient_s=float(transient))
+    cfg = dataclasses.replace(cfg, transient_s=float(transient), start=Start.REST)
     f_mesh = mesh_frequency_hz(lc.speed_rpm, params.N1)
     M2 = lc.load_torque(params)
     F = np.array([0.0, 0.0, 0.0, 0.0, lc.input_torque_nm, -M2])
@@ -288,8 +296,7 @@ def run_loaded(spectrum: ErrorSpectrum, mc_config: MonteCarloConfig,
         warnings.warn(f"torques M1 = {lc.input_torque_nm:g} N.m and M2 = {M2:g} N.m are not "
                       f"balanced through R_b2/R_b1: the drive train accelerates at "
                       f"{expected_acc:.4g} rad/s^2 (theta_m)", RuntimeWarning, stacklevel=2)
-    dt, m = cfg.timestep_s, gm.model
-    n_steps = int(round(cfg.duration_s / dt))
+    dt, m, n_steps = cfg.timestep_s, gm.model, int(round(cfg.duration_s / cfg.timestep_s))
     first_kept = max(int(np.ceil(transient / dt - 1e-9)) - 1, 0)  # state j is at (j+1) dt
     block = 1 << int(round(np.log2(max(cfg.welch_block_s / dt, 8))))
     block = min(block, max(8, (n_steps - first_kept) // 2))
@@ -319,7 +326,7 @@ def run_loaded(spectrum: ErrorSpectrum, mc_config: MonteCarloConfig,
     n_trace = int(round(cfg.trace_s / dt))
     trace = np.zeros((0, len(DOFS)))
     results, lost, accel = [], [], []
-    kept_count, completed, interrupted = 0, 0, False
+    completed, interrupted = 0, False
     total = cfg.rollouts * n_steps
     start = time.perf_counter()
     try:
@@ -364,8 +371,7 @@ def run_loaded(spectrum: ErrorSpectrum, mc_config: MonteCarloConfig,
                     if progress is not None:
                         progress(g0 * n_steps + R * (c0 + n), total)
                 results.append(acc_stats.finish())
-                kept_count = results[-1].samples
-                lost.append(n_lost / kept_count)
+                lost.append(n_lost / results[-1].samples)
                 span = t_last - t_first
                 accel.append((v_last - v_first) / span if span > 0 else np.zeros(R))
                 completed += R

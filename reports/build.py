@@ -15,8 +15,26 @@ from gearmj.output import atomic_write_bytes, atomic_write_text, jsonable
 
 from . import figures, html, sections
 from .cases import FULL, QUICK, log
+from .loaded_section import table3_variable
 
 __all__ = ["ReportOutput", "build_report"]
+
+
+def _fig6a_claim(psd: dict, variable: dict) -> dict:
+    """Does the variable-stiffness y1 spectrum (SD 1 um) show ~80.7 Hz and 870 Hz?"""
+    import numpy as np
+
+    f, s = np.asarray(psd["f_hz"]), np.asarray(psd["mc_psd"])
+    local = [i for i in range(1, f.size - 1) if s[i] > s[i - 1] and s[i] >= s[i + 1]]
+    low = [f[i] for i in local if 70.0 <= f[i] <= 95.0]
+    top = variable["peaks_sd1_hz"]
+    f_mesh = variable["mesh_frequency_hz"]
+    has_mesh = any(abs(x - f_mesh) < 5.0 for x in top)
+    return {"passed": bool(low) and has_mesh,
+            "evidence": (f"variable stiffness, SD 1 um: local PSD maximum near the first "
+                         f"natural frequency at {', '.join(f'{x:.1f}' for x in low) or 'none'} Hz; "
+                         f"three largest peaks {', '.join(f'{x:.0f}' for x in top)} Hz "
+                         f"(mesh frequency {f_mesh:g} Hz)")}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -60,12 +78,8 @@ def build_report(out_dir: str | Path = "reports/out", *, quick: bool = False,
     r["convergence"] = sections.convergence(pt1)
     r["parameter_studies"] = sections.parameter_studies(p, size, seed)
     r["claims"] = r["parameter_studies"]["claims"]
-    peak = max(zip(r["fig6a"]["mc_psd"], r["fig6a"]["f_hz"]))[1]
-    r["claims"]["fig6a"] = {
-        "passed": abs(peak - 80.7) < 10.0,
-        "evidence": (f"largest MC Welch peak of y1 at {peak:.1f} Hz (first non-zero natural "
-                     "frequency 80.7 Hz). The 870 Hz mesh line needs the time-varying mesh "
-                     "stiffness, which this constant-stiffness model does not carry.")}
+    r["table3_variable"], extra["variable"] = table3_variable(p, size, seed, ref)
+    r["claims"]["fig6a"] = _fig6a_claim(extra["variable"]["psd"], r["table3_variable"])
     r["reference_claims"] = ref["qualitative_claims"]
     r["timing"] = sections.timing(p, pt1)
     r["quality"] = sections.quality(p)

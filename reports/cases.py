@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+import time
 
 import numpy as np
 
@@ -34,20 +35,28 @@ class ReportSize:
     table3_duration_s: float
     spot_rollouts: int
     spot_duration_s: float
+    variable_rollouts: int
+    variable_duration_s: float
     trace_s: float = 0.1
 
 
-FULL = ReportSize("full", fig4_points=6, fig4_rollouts=24, fig4_duration_s=1.0,
-                  table3_rollouts=32, table3_duration_s=2.0,
-                  spot_rollouts=8, spot_duration_s=1.0)
-QUICK = ReportSize("quick", fig4_points=4, fig4_rollouts=16, fig4_duration_s=0.3,
-                   table3_rollouts=8, table3_duration_s=0.5,
-                   spot_rollouts=8, spot_duration_s=0.25)
+FULL = ReportSize("full", fig4_points=6, fig4_rollouts=16, fig4_duration_s=1.0,
+                  table3_rollouts=24, table3_duration_s=2.0,
+                  spot_rollouts=8, spot_duration_s=0.75,
+                  variable_rollouts=8, variable_duration_s=1.0)
+QUICK = ReportSize("quick", fig4_points=4, fig4_rollouts=16, fig4_duration_s=0.25,
+                   table3_rollouts=8, table3_duration_s=0.4,
+                   spot_rollouts=6, spot_duration_s=0.25,
+                   variable_rollouts=3, variable_duration_s=0.35)
+
+
+_T0 = time.perf_counter()
 
 
 def log(message: str) -> None:
-    """Progress line on stderr."""
-    print(f"gearmj report: {message}", file=sys.stderr, flush=True)
+    """Progress line on stderr, with the seconds since the report started."""
+    print(f"gearmj report [{time.perf_counter() - _T0:6.1f} s]: {message}", file=sys.stderr,
+          flush=True)
 
 
 def case_seed(root: int, *key: int) -> int:

@@ -145,11 +145,50 @@ def quality(d: dict) -> bytes:
     return _png(fig)
 
 
+def fig5(d: dict) -> bytes:
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    st = d["stiffness"]
+    axes[0].plot(st["mesh_cycles"], np.array(st["k_n_per_m"]) / 1e8)
+    axes[0].set_xlabel("mesh cycles")
+    axes[0].set_ylabel("mesh stiffness [1e8 N/m]")
+    axes[0].set_title("Fig. 5a analogue: rectangular single/double-pair stiffness")
+    for key, color in (("2.5", "C3"), ("1.0", "C0")):
+        e = d["errors"][key]
+        axes[1].plot(e["t_s"], e["e_um"], color=color, lw=0.9, label=f"SD {key} um")
+    axes[1].set_xlabel("time [s]")
+    axes[1].set_ylabel("error e(t) [um]")
+    axes[1].set_title("Fig. 5b analogue: random manufacturing errors")
+    axes[1].legend()
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    return _png(fig)
+
+
+def fig6_variable(d: dict) -> bytes:
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    axes[0].semilogy(d["psd"]["f_hz"], d["psd"]["mc_psd"], color="C3", lw=0.9)
+    axes[0].set_xlabel("frequency [Hz]")
+    axes[0].set_ylabel("PSD of y1 [m^2/(rad/s)]")
+    axes[0].set_title("Fig. 6a analogue: variable stiffness, SD 1 um")
+    for key, color in (("2.5", "C3"), ("1.0", "C0"), ("0.0", "k")):
+        tr = d["traces"][key]
+        axes[1].plot(tr["t_s"], tr["y1_um"], color=color, lw=0.8, label=f"SD {key} um")
+    axes[1].set_xlabel("time [s]")
+    axes[1].set_ylabel("y1 [um]")
+    axes[1].set_title("Fig. 6b analogue: variable stiffness, 200 N m")
+    axes[1].legend()
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    return _png(fig)
+
+
 def render_all(results: dict, extra: dict) -> dict[str, bytes]:
     """All figures as ``{file name: PNG bytes}``."""
     figs = {"frf.png": frf(results["frf"]), "fig4.png": fig4(results["fig4"]),
             "fig6a.png": fig6a(extra["fig6"]), "fig6b.png": fig6b(extra["fig6"]),
             "parameter_studies.png": studies(results["parameter_studies"]),
             "convergence.png": convergence(results["convergence"]),
-            "quality.png": quality(results["quality"])}
+            "quality.png": quality(results["quality"]),
+            "fig5.png": fig5(extra["variable"]),
+            "fig6_variable.png": fig6_variable(extra["variable"])}
     return figs

@@ -121,9 +121,20 @@ def render(r: dict, figs: dict) -> str:
         [[_f(x["error_sd_um"]), x["psd_reading"], _f(x["analytic_sd_um"]), _f(x["mc_sd_um"]),
           f"{x['mc_ci95_um'][0]:.3f} - {x['mc_ci95_um'][1]:.3f}", _f(x["analytic_variance_um2"]),
           _f(x["paper_sd_um"]), _f(x["paper_variance_um2"])] for x in r["table3"]["rows"]]))
-    if "table3_variable" in r:
-        parts.append(r["table3_variable_html"])
-    parts.append("<h2>Fig. 6: spectrum and time traces</h2>" + _img(figs, "fig6a.png", "Fig 6a")
+    tv = r["table3_variable"]
+    parts.append("<h2>Table 3: time-varying mesh stiffness (MuJoCo only)</h2><p>"
+                 f"{_e(tv['note'])} Rectangular model: contact ratio {tv['contact_ratio']:.3f}, "
+                 f"mesh frequency {tv['mesh_frequency_hz']:g} Hz at {tv['speed_rpm']:g} rpm, "
+                 f"input torque {tv['input_torque_nm']:g} N m with the balanced load torque "
+                 "(ERRATA #11). The bearing SD is taken about the static deflection.</p>" + _table(
+        ["error SD [um]", "reading", "MC SD [um]", "MC 95 % CI [um]", "MC var [um^2]",
+         "contact loss", "paper SD [um]", "paper var [um^2]"],
+        [[_f(x["error_sd_um"]), x["psd_reading"], _f(x["mc_sd_um"]),
+          f"{x['mc_sd_ci95_um'][0]:.3f} - {x['mc_sd_ci95_um'][1]:.3f}", _f(x["mc_variance_um2"]),
+          _f(x["contact_loss_fraction"], ".3g"), _f(x["paper_sd_um"]), _f(x["paper_variance_um2"])]
+         for x in tv["rows"]]) + _img(figs, "fig5.png", "Fig 5") + _img(figs, "fig6_variable.png",
+                                                                         "Fig 6 variable"))
+    parts.append("<h2>Fig. 6: spectrum and time traces (constant stiffness)</h2>" + _img(figs, "fig6a.png", "Fig 6a")
                  + _img(figs, "fig6b.png", "Fig 6b"))
     ps = r["parameter_studies"]
     parts.append("<h2>Figs. 7-9: parameter studies</h2><p>Analytic y1 RMS (error SD 1 um, "

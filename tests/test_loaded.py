@@ -5,8 +5,9 @@ the parameters (:func:`analytic.system.eq11_system`), its static solution by pse
 and scipy's ``solve_ivp`` (DOP853, ``rtol = 1e-10``) restarted at every stiffness switch and,
 with backlash, at every contact change.  The ``solve_ivp`` references cost about 80 s of CPU
 per simulated second here, so they cover short windows; the long steady window is checked
-against the exact matrix-exponential solution of the same piecewise-constant equations,
-which is itself checked against ``solve_ivp`` below.
+against the exact solution of the same piecewise-constant equations
+(closed form through the modes of each stiffness level), itself checked against
+``solve_ivp`` below.
 
 Tolerances: where a number was measured, it is quoted beside the assertion; the margins
 cover the midpoint sampling of ``k(t)`` (a switch moves by up to half a step).
@@ -22,7 +23,6 @@ import numpy as np
 import pytest
 from mujoco import rollout as mj_rollout
 from scipy.integrate import solve_ivp
-from scipy.linalg import expm
 
 from analytic.errors import InputError
 from analytic.params import GearParams
@@ -32,8 +32,9 @@ from gearmj.loaded import (ACTUATOR, CONTROL_SPEC, LoadedConfig, control_array,
                            mesh_damping_for_ratio, run_loaded)
 from gearmj.meshstiffness import (MeshStiffness, StiffnessKind, contact_ratio,
                                   mesh_frequency_hz, parse_stiffness)
-from gearmj.model import build_model
-from gearmj.montecarlo import MonteCarloConfig, realisation
+from gearmj.model import Integrator, build_model
+from gearmj.results import summarise
+from gearmj.montecarlo import MonteCarloConfig, Start, realisation, run_ensemble
 
 P = GearParams()
 RECT = MeshStiffness.rectangular(P)
@@ -108,24 +109,40 @@ def _ivp_linear(stiffness, force, x0, t_eval):
     return out[:, :6]
 
 
-def _expm_linear(stiffness, force, x0, t_eval, dt):
-    """Exact solution of the piecewise-constant linear equations at ``t_eval`` (step ``dt``)."""
-    z, t, i = np.r_[x0, np.zeros(6), 1.0], 0.0, 0
-    out, cache = np.empty((t_eval.size, 6)), {}
+def _modal_linear(stiffness, force, x0, t_eval):
+    """Closed-form solution of the piecewise-constant linear equations at ``t_eval``.
+
+    Between switches the equations are linear with constant coefficients.  The rigid mode
+    ``phi`` carries no force (balanced torques, ``J . phi = 0``), so ``x = T xi + q0 phi``
+    with ``T`` the M-orthogonal complement; on ``xi`` the state matrix is regular and
+    diagonalisable: ``y(t) = y_p + V exp(L (t - a)) V^-1 (y(a) - y_p)`` per segment.
+    """
+    s = eq11_system(P)
+    M, C, K, J = s.M, s.C, s.K, s.J
+    phi = np.linalg.svd(K)[2][-1]
+    assert abs(phi @ force) < 1e-12 * np.abs(force).max()
+    T = np.linalg.qr(np.column_stack([M @ phi, np.eye(6)]))[0][:, 1:6]
+    q0 = phi @ M @ x0 / (phi @ M @ phi)
+    y = np.r_[T.T @ (x0 - q0 * phi), np.zeros(5)]
+    Mr, Cr = T.T @ M @ T, T.T @ C @ T
+    levels = {}
+    out = np.empty((t_eval.size, 6))
     sw = _switches(stiffness, t_eval[-1])
     for a, b in zip(sw[:-1], sw[1:]):
         k = float(stiffness.k_of_time(0.5 * (a + b), F_MESH))
-        if k not in cache:
-            A = _linear_matrix(k, force)
-            cache[k] = (A, expm(A * dt))
-        A, E = cache[k]
-        first = True
-        while i < t_eval.size and t_eval[i] <= b:
-            z = expm(A * (t_eval[i] - t)) @ z if first else E @ z
-            first, t = False, t_eval[i]
-            out[i] = z[:6]
-            i += 1
-        z, t = expm(A * (b - t)) @ z, b
+        if k not in levels:
+            Kr = T.T @ (K + (k - P.k_t) * np.outer(J, J)) @ T
+            A = np.block([[np.zeros((5, 5)), np.eye(5)],
+                          [-np.linalg.solve(Mr, Kr), -np.linalg.solve(Mr, Cr)]])
+            yp = -np.linalg.solve(A, np.r_[np.zeros(5), np.linalg.solve(Mr, T.T @ force)])
+            lam, V = np.linalg.eig(A)
+            levels[k] = (yp, lam, V, np.linalg.inv(V))
+        yp, lam, V, Vi = levels[k]
+        c = Vi @ (y - yp)
+        sel = (t_eval > a) & (t_eval <= b)
+        ys = yp[None] + np.real((np.exp(np.outer(t_eval[sel] - a, lam)) * c) @ V.T)
+        out[sel] = ys[:, :5] @ T.T + q0 * phi
+        y = yp + np.real(V @ (np.exp(lam * (b - a)) * c))
     return out
 
 
@@ -139,26 +156,28 @@ def rect_run():
 
 # (a) ----------------------------------------------------------------------------------------
 def test_rectangular_sd_matches_solve_ivp_short_window():
-    cfg = MonteCarloConfig(rollouts=1, duration_s=0.15, transient_s=0.05, threads=1,
-                           trace_s=0.1)
+    cfg = MonteCarloConfig(rollouts=1, duration_s=0.1, transient_s=0.03, threads=1,
+                           trace_s=0.07)
     run = run_loaded(NO_ERROR, cfg, LoadedConfig(RECT, input_torque_nm=M1))
     F = _torques(M1)
     x0 = _static_pinv(F)
     ref = _ivp_linear(RECT, F, x0, run.trace_t_s)
     sd_mj, sd_ref = run.trace[:, 0].std(), ref[:, 0].std()
-    assert abs(sd_mj / sd_ref - 1) < 0.02  # measured 1.3e-4
-    # the exact (expm) reference used for the long window agrees with solve_ivp pointwise
-    ex = _expm_linear(RECT, F, x0, run.trace_t_s, cfg.timestep_s)
-    assert np.max(np.abs(ex[:, 0] - ref[:, 0])) < 1e-6 * sd_ref  # measured 7e-11
+    assert abs(sd_mj / sd_ref - 1) < 0.02  # the issue's criterion
+    assert abs(sd_mj / sd_ref - 1) < 1e-3  # measured 3.2e-4 (midpoint-sampled switches)
+    # the closed-form reference used for the long window agrees with solve_ivp pointwise
+    ex = _modal_linear(RECT, F, x0, run.trace_t_s)
+    assert np.max(np.abs(ex[:, 0] - ref[:, 0])) < 1e-6 * sd_ref
 
 
 def test_rectangular_sd_matches_exact_steady_window(rect_run):
     F = _torques(M1)
     t = (np.arange(rect_run.n_steps) + 1) * rect_run.config.timestep_s
-    ref = _expm_linear(RECT, F, _static_pinv(F), t, rect_run.config.timestep_s)
+    ref = _modal_linear(RECT, F, _static_pinv(F), t)
     kept = ref[-rect_run.stats.samples:, 0]
     sd_mj = math.sqrt(rect_run.stats.variance[0, 0])
-    assert abs(sd_mj / kept.std() - 1) < 0.02  # measured 1.4e-4
+    assert abs(sd_mj / kept.std() - 1) < 0.02  # the issue's criterion
+    assert abs(sd_mj / kept.std() - 1) < 1e-3  # measured 1.7e-4
     assert rect_run.contact_loss_fraction == 0.0
 
 
@@ -252,6 +271,10 @@ def test_mesh_frequency_parser_and_config_checks(tmp_path):
                    dict(load_torque_nm=float("inf"))):
         with pytest.raises(InputError):
             LoadedConfig(RECT, **kwargs)
+    with pytest.raises(InputError, match="RK4 or Euler"):
+        run_loaded(NO_ERROR, MonteCarloConfig(rollouts=1, duration_s=0.01,
+                                              integrator=Integrator.IMPLICITFAST),
+                   LoadedConfig(RECT, backlash_m=1e-6))
     # mesh damping ratio: 2 zeta sqrt(k m_e) with m_e = 1 / (R_b1^2/I1 + R_b2^2/I2)
     m_e = 1 / (P.R_b1 ** 2 / P.I1 + P.R_b2 ** 2 / P.I2)
     assert mesh_damping_for_ratio(P, P.k_t, 0.1) == pytest.approx(0.2 * math.sqrt(P.k_t * m_e))
@@ -413,3 +436,21 @@ def test_run_loaded_equals_plain_mj_step_loop():
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # balanced torques: no acceleration warning
         run_loaded(spectrum, cfg, LoadedConfig(RECT, input_torque_nm=M1))
+
+
+def test_constant_unloaded_run_equals_linear_ensemble():
+    """Constant stiffness, no torque: the loaded pipeline is the linear ensemble bit for bit."""
+    spectrum = band_limited_white(0.0, 200.0, sd_m=1e-6)
+    cfg = MonteCarloConfig(rollouts=3, duration_s=0.03, transient_s=0.01, seed=3, threads=2,
+                           chunk_steps=700, start=Start.REST)
+    a = run_ensemble(spectrum, cfg)
+    b = run_loaded(spectrum, cfg, LoadedConfig(MeshStiffness.constant(P.k_t)))
+    for field in ("mean", "mean_square", "variance", "psd_m2_per_rad_s"):
+        assert np.array_equal(getattr(a.stats, field), getattr(b.stats, field)), field
+    js = b.to_json()
+    for key in ("mean", "sd", "rms", "mean_ci95", "sd_ci95", "rms_ci95", "timestep",
+                "integrator", "rollouts", "duration", "transient", "seed", "n_steps",
+                "steps_per_second", "contact_loss_fraction", "spectrum_peaks_hz"):
+        assert key in js, key
+    assert js["sd"] == summarise(a).to_json()["sd"]
+    assert 1 <= len(js["spectrum_peaks_hz"]["y1"]) <= 3  # a smooth PSD may have fewer maxima

@@ -1,0 +1,81 @@
+"""Report section for the loaded pair with time-varying mesh stiffness (Table 3 variable rows,
+Figs. 3/5/6 analogues).  Only the time simulation can do this case; there is no analytic line.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from analytic.params import GearParams
+from analytic.spectra import PsdReading, band_limited_white
+from gearmj.loaded import LoadedConfig, run_loaded
+from gearmj.meshstiffness import MeshStiffness, contact_ratio, mesh_frequency_hz
+from gearmj.model import build_model
+from gearmj.montecarlo import MonteCarloConfig, realisation
+from gearmj.stats import t_interval
+
+from .cases import ReportSize, case_seed, log
+
+__all__ = ["table3_variable"]
+
+BAND = (0.0, 200.0)
+RPM, TORQUE = 1800.0, 200.0
+
+
+def table3_variable(p: GearParams, size: ReportSize, seed: int, ref: dict) -> tuple[dict, dict]:
+    """Rectangular stiffness at 1800 rpm, 200 N m (balanced), error SD 0 / 1 / 2.5 um."""
+    stiff = MeshStiffness.rectangular(p)
+    lc = LoadedConfig(stiff, speed_rpm=RPM, input_torque_nm=TORQUE)
+    paper = {r["error_sd_um"]: r for r in ref["table3"] if r["mesh_stiffness"] == "variable"}
+    gm = build_model(p)
+    rows, runs = [], {}
+    cases = [(0.0, PsdReading.TWO_SIDED), (1.0, PsdReading.TWO_SIDED), (1.0, PsdReading.PAPER),
+             (2.5, PsdReading.TWO_SIDED), (2.5, PsdReading.PAPER)]
+    for k, (sd_um, reading) in enumerate(cases):
+        log(f"Table 3 variable: SD {sd_um} um, {reading.value} "
+            f"(MC {size.variable_rollouts} x {size.variable_duration_s} s)")
+        spec = band_limited_white(*BAND, sd_m=sd_um * 1e-6, reading=reading)
+        cfg = MonteCarloConfig(rollouts=size.variable_rollouts, duration_s=size.variable_duration_s,
+                               seed=case_seed(seed, 6, k), trace_s=size.trace_s)
+        run = run_loaded(spec, cfg, lc, model=gm)
+        var = run.stats.variance[:, 0]
+        m, lo, hi = t_interval(var[:, None])
+        runs[(sd_um, reading.value)] = run
+        rows.append({"mesh_stiffness": "variable (rectangular)", "error_sd_um": sd_um,
+                     "psd_reading": reading.value, "mc_sd_um": float(np.sqrt(m[0])) * 1e6,
+                     "mc_sd_ci95_um": [float(np.sqrt(max(lo[0], 0))) * 1e6,
+                                       float(np.sqrt(hi[0])) * 1e6],
+                     "mc_variance_um2": float(m[0]) * 1e12,
+                     "contact_loss_fraction": run.contact_loss_fraction,
+                     "static_deflection_y1_um": float(run.static_deflection[0]) * 1e6,
+                     "peaks_hz": list(run.spectrum_peaks_hz["y1"]),
+                     "paper_sd_um": paper[sd_um]["bearing_sd_um"],
+                     "paper_variance_um2": paper[sd_um]["bearing_variance_um2"],
+                     "rollouts": run.completed, "duration_s": cfg.duration_s,
+                     "transient_s": run.config.transient_s})
+    f_mesh = mesh_frequency_hz(RPM, p.N1)
+    phase = np.linspace(0.0, 3.0, 1201)
+    fig = {"stiffness": {"mesh_cycles": phase.tolist(),
+                         "k_n_per_m": stiff.k_of_phase(phase % 1.0).tolist()},
+           "errors": {}, "traces": {}, "psd": {}}
+    for sd_um in (1.0, 2.5):
+        cfg = runs[(sd_um, "two-sided")].config
+        sig = realisation(band_limited_white(*BAND, sd_m=sd_um * 1e-6), cfg, 0)
+        e, _ = sig.sample(0, int(round(0.1 / cfg.timestep_s)))
+        fig["errors"][str(sd_um)] = {"t_s": (np.arange(e.size) * cfg.timestep_s)[::10].tolist(),
+                                     "e_um": (e[::10] * 1e6).tolist()}
+    for sd_um in (0.0, 1.0, 2.5):
+        run = runs[(sd_um, "two-sided")]
+        fig["traces"][str(sd_um)] = {"t_s": run.trace_t_s.tolist(),
+                                     "y1_um": (run.trace[:, 0] * 1e6).tolist()}
+    st = runs[(1.0, "two-sided")].stats
+    keep = (st.psd_freq_hz > 0) & (st.psd_freq_hz <= 3000)
+    fig["psd"] = {"f_hz": st.psd_freq_hz[keep].tolist(),
+                  "mc_psd": st.psd_m2_per_rad_s[:, keep, 0].mean(axis=0).tolist()}
+    peaks = runs[(1.0, "two-sided")].spectrum_peaks_hz["y1"]
+    return ({"rows": rows, "contact_ratio": contact_ratio(p), "mesh_frequency_hz": f_mesh,
+             "stiffness_model": stiff.describe(), "input_torque_nm": TORQUE, "speed_rpm": RPM,
+             "note": ("The paper's FEM stiffness curve (Fig. 3) is not available; these rows use "
+                      "the rectangular single/double-pair model of the same mean stiffness, so "
+                      "they are not expected to match the paper's numbers."),
+             "peaks_sd1_hz": list(peaks)}, fig)
