@@ -26,7 +26,6 @@ the signal generator does not use that route (it synthesises each frequency line
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import enum
 import math
@@ -36,6 +35,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .csvtable import read_two_columns
 from .errors import InputError
 
 __all__ = [
@@ -270,31 +270,7 @@ def from_table(f_hz: ArrayLike, g_m2_per_hz: ArrayLike) -> PiecewiseLinearSpectr
 
 def read_psd_csv(path: str | Path) -> PiecewiseLinearSpectrum:
     """Read a CSV with header ``frequency_hz,psd_m2_per_hz`` (one-sided per Hz)."""
-    p = Path(path)
-    where = f"PSD table {str(p)!r}"
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"{where}: cannot read ({exc.strerror})") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{where}: not a text file") from None
-    rows = [r for r in csv.reader(text.splitlines()) if r and any(c.strip() for c in r)]
-    if not rows or [c.strip() for c in rows[0]] != ["frequency_hz", "psd_m2_per_hz"]:
-        raise InputError(f"{where}: header must be 'frequency_hz,psd_m2_per_hz'")
-    f, g = [], []
-    for lineno, row in enumerate(rows[1:], start=2):
-        if len(row) != 2:
-            raise InputError(f"{where}: row {lineno} must have 2 columns")
-        try:
-            fv, gv = float(row[0]), float(row[1])
-        except ValueError:
-            raise InputError(f"{where}: row {lineno} is not numeric ({','.join(row)})") from None
-        if not (math.isfinite(fv) and math.isfinite(gv)):
-            raise InputError(f"{where}: row {lineno} is not finite")
-        f.append(fv)
-        g.append(gv)
-    if len(f) < 2:
-        raise InputError(f"{where}: needs at least two data rows")
+    f, g, where = read_two_columns(path, ("frequency_hz", "psd_m2_per_hz"), "PSD table")
     try:
         return from_table(f, g)
     except InputError as exc:

@@ -392,6 +392,59 @@ class ExpectedBias:
                 "discretisation": ms_mj / ms_zoh - 1}
 
 
+def rk4_mode_attribution(modal: ModalModel, spectrum, dt: float) -> list[dict]:
+    """Which mode carries RK4's own error: RK4's per-eigenvalue map on one mode pair at a time.
+
+    RK4 is a polynomial in ``h A``, so in the eigenvector basis of ``A`` each eigenvalue has
+    its own scalar map ``p(lam h)``, ``h phi(lam h)`` (with the input held over the step).
+    Replacing the exact ZOH map by RK4's on one conjugate pair gives that pair's share of
+    the discretisation bias.
+    """
+    w = np.linspace(1e-3, spectrum.band_rad_s[1], 40001)
+    S = spectrum.S(w)
+    g = -(modal.system.k_t + 1j * w * modal.system.c_t) * np.exp(0.5j * w * dt)
+    z = np.exp(1j * w * dt)
+    lam, beta = modal.lam, modal.Vinv @ modal.b
+    lh = lam * dt
+    p_rk4 = 1 + lh + lh ** 2 / 2 + lh ** 3 / 6 + lh ** 4 / 24
+    q_rk4 = dt * (1 + lh / 2 + lh ** 2 / 6 + lh ** 3 / 24)
+
+    def ms(sel: np.ndarray) -> np.ndarray:
+        mu = np.where(sel, p_rk4, np.exp(lh))
+        gain = np.where(sel, q_rk4, (np.exp(lh) - 1) / lam) * beta
+        x = (gain[None, :] * g[:, None] / (z[:, None] - mu[None, :])) @ modal.out.T
+        return 2 * scipy.integrate.simpson(np.abs(x) ** 2 * S[:, None], x=w, axis=0)
+
+    base = ms(np.zeros(lam.size, bool))
+    out = []
+    for k in np.argsort(np.abs(lam))[::2]:
+        sel = np.isclose(lam, lam[k]) | np.isclose(lam, np.conj(lam[k]))
+        share = ms(sel) / base - 1
+        out.append({"mode_hz": float(np.abs(lam[k]) / (2 * np.pi)),
+                    "lambda_h": [float(lh[k].real), float(abs(lh[k].imag))],
+                    "discretisation_share": {d: float(share[modal.system.dofs.index(d)])
+                                             for d in REPORTED}})
+    total = ms(np.ones(lam.size, bool)) / base - 1
+    out.append({"mode_hz": "all", "discretisation_share":
+                {d: float(total[modal.system.dofs.index(d)]) for d in REPORTED}})
+    return out
+
+
+def test_configuration_check(spectrum, system, modal) -> dict:
+    """The ensemble of tests/test_montecarlo.py (RK4 10 us, 12 x 0.5 s, seed 11), its bias
+    computed the way the test computes it: mean(ms - exact) / analytic mean square."""
+    cfg = MonteCarloConfig(rollouts=12, duration_s=0.5, seed=11, threads=2)
+    run = run_ensemble(spectrum, cfg)
+    ref = reference_mean_squares(system, modal, spectrum, run)
+    analytic = mean_square(system, spectrum).mean_square
+    dofs = list(system.dofs)
+    bias = (run.stats.mean_square - ref["ss"]).mean(axis=0) / analytic
+    return {"config": {"rollouts": 12, "duration_s": 0.5, "seed": 11, "integrator": "RK4",
+                       "timestep_s": cfg.timestep_s, "start": cfg.start.value},
+            "bias_over_analytic": {d: float(bias[dofs.index(d)]) for d in REPORTED},
+            "margin_to_2e-3": {d: float(TEST_BOUND / abs(bias[dofs.index(d)])) for d in REPORTED}}
+
+
 # --------------------------------------------------------------------------- study
 def rel(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return (a - b) / b
@@ -629,6 +682,13 @@ def main(argv: list[str] | None = None) -> int:
               f"bias y1 {rec['bias']['y1']:+.3e}, transient residue y1 "
               f"{rec['transient_residue']['y1']:+.3e} (sd between rollouts "
               f"{rec['transient_residue_sd_between_rollouts']['y1']:.1e})", flush=True)
+    attribution = rk4_mode_attribution(modal, spectrum, DEFAULT_TIMESTEP_S)
+    print("RK4 discretisation share per mode at the default step (theta_1): " + ", ".join(
+        f"{a['mode_hz'] if isinstance(a['mode_hz'], str) else round(a['mode_hz'])} Hz "
+        f"{a['discretisation_share']['theta_1']:+.2e}" for a in attribution), flush=True)
+    test_check = None if quick else test_configuration_check(spectrum, system, modal)
+    if test_check is not None:
+        print(f"test configuration: bias/analytic {test_check['bias_over_analytic']}", flush=True)
     time_cases(spectrum, cases, args)
     for c in cases:
         print(f"{c['integrator']:>12} dt={c['timestep_us']:5.2f} us  {c['steps_per_second']:.3g} "
@@ -658,6 +718,8 @@ def main(argv: list[str] | None = None) -> int:
         "damping_treatment_identified": treatment,
         "cases": cases,
         "rest_start_cases": rest_cases,
+        "rk4_mode_attribution_default_step": attribution,
+        "test_configuration_check": test_check,
         "orders": ords,
         "wall_time_s": wall,
         "load_average_start_end": [load0, list(os.getloadavg())],

@@ -380,13 +380,7 @@ def run_loaded(spectrum: ErrorSpectrum, mc_config: MonteCarloConfig,
         if not results:
             raise
     elapsed = time.perf_counter() - start
-    stats = RolloutStats(
-        mean=np.concatenate([r.mean for r in results]),
-        mean_square=np.concatenate([r.mean_square for r in results]),
-        variance=np.concatenate([r.variance for r in results]),
-        samples=results[0].samples, psd_freq_hz=results[0].psd_freq_hz,
-        psd_m2_per_rad_s=np.concatenate([r.psd_m2_per_rad_s for r in results]),
-        psd_segments=results[0].psd_segments)
+    stats = RolloutStats.concatenate(results)
     psd = stats.psd_m2_per_rad_s.mean(axis=0)
     peaks = {dof: psd_peaks(stats.psd_freq_hz, psd[:, i]) for i, dof in enumerate(DOFS)}
     lost_all = np.concatenate(lost)

@@ -29,7 +29,6 @@ in contact.  Table 1 gives ``eps = 1.5016``.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import enum
 import math
@@ -38,6 +37,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from analytic.csvtable import read_two_columns
 from analytic.errors import InputError
 from analytic.params import GearParams
 
@@ -175,27 +175,10 @@ def read_stiffness_csv(path: str | Path) -> tuple[NDArray, NDArray]:
     a wrong header, a non-numeric or non-finite cell, a phase outside ``[0, 1)``, phases
     not strictly increasing, a negative stiffness, fewer than 2 rows or a zero mean.
     """
-    p = Path(path)
-    where = f"stiffness table {str(p)!r}"
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"{where}: cannot read ({exc.strerror or exc})") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{where}: not a text file") from None
-    rows = [r for r in csv.reader(text.splitlines()) if r and any(c.strip() for c in r)]
-    if not rows or tuple(c.strip() for c in rows[0]) != CSV_HEADER:
-        raise InputError(f"{where}: header must be '{','.join(CSV_HEADER)}'")
-    phase, k = [], []
-    for lineno, row in enumerate(rows[1:], start=2):
-        if len(row) != 2:
-            raise InputError(f"{where}: row {lineno} must have 2 columns")
-        try:
-            pv, kv = float(row[0]), float(row[1])
-        except ValueError:
-            raise InputError(f"{where}: row {lineno} is not numeric ({','.join(row)})") from None
-        if not (math.isfinite(pv) and math.isfinite(kv)):
-            raise InputError(f"{where}: row {lineno} is not finite")
+    ph, kk, where = read_two_columns(path, CSV_HEADER, "stiffness table")
+    phase: list[float] = []
+    k: list[float] = []
+    for lineno, (pv, kv) in enumerate(zip(ph, kk), start=2):
         if not 0.0 <= pv < 1.0:
             raise InputError(f"{where}: row {lineno}: phase {pv:g} outside [0, 1)")
         if kv < 0:

@@ -309,13 +309,7 @@ def run_ensemble(spectrum: ErrorSpectrum, config: MonteCarloConfig, *,
         if not results:
             raise
     elapsed = time.perf_counter() - start
-    stats = RolloutStats(
-        mean=np.concatenate([r.mean for r in results]),
-        mean_square=np.concatenate([r.mean_square for r in results]),
-        variance=np.concatenate([r.variance for r in results]),
-        samples=results[0].samples, psd_freq_hz=results[0].psd_freq_hz,
-        psd_m2_per_rad_s=np.concatenate([r.psd_m2_per_rad_s for r in results]),
-        psd_segments=results[0].psd_segments)
+    stats = RolloutStats.concatenate(results)
     t_trace = (first_kept + 1 + np.arange(trace.shape[0])) * dt
     return MonteCarloRun(cfg, stats, DOFS, n_steps, elapsed, completed, interrupted,
                          t_trace, trace)

@@ -50,6 +50,17 @@ class RolloutStats:
     psd_m2_per_rad_s: NDArray[np.float64]
     psd_segments: int
 
+    @classmethod
+    def concatenate(cls, parts: "list[RolloutStats]") -> "RolloutStats":
+        """Join the statistics of consecutive groups of rollouts (same window and PSD grid)."""
+        first = parts[0]
+        return cls(mean=np.concatenate([r.mean for r in parts]),
+                   mean_square=np.concatenate([r.mean_square for r in parts]),
+                   variance=np.concatenate([r.variance for r in parts]),
+                   samples=first.samples, psd_freq_hz=first.psd_freq_hz,
+                   psd_m2_per_rad_s=np.concatenate([r.psd_m2_per_rad_s for r in parts]),
+                   psd_segments=first.psd_segments)
+
 
 class StreamStats:
     """Accumulate block sums and Welch segments for ``R`` rollouts x ``ndof`` signals.
