@@ -2,7 +2,7 @@
 
 Run from the repository root::
 
-    python benchmarks/integrator_study.py            # full study (about 4-6 min on 2 cores)
+    python benchmarks/integrator_study.py            # full study (about 3-5 min on 2 cores)
     python benchmarks/integrator_study.py --quick    # small grid, for debugging (< 1 min)
 
 Time domain (the bias as ``tests/test_montecarlo.py`` measures it)
@@ -99,7 +99,6 @@ MARKERS = {Integrator.EULER: "s", Integrator.RK4: "o", Integrator.IMPLICITFAST: 
 #: extra runs started at rest (Start.REST, default transient), for the start-up residue
 REST_CASES_US = ((Integrator.RK4, 10.0), (Integrator.RK4, 5.0))
 TEST_BOUND = 2e-3  # tests/test_montecarlo.py: |bias| <= 2e-3 relative at the default
-PARTS = ("bias", "transient_residue", "input_hold", "discretisation", "integration")
 
 
 # --------------------------------------------------------------------------- references
@@ -600,6 +599,13 @@ def figure(cases: list[dict], rest_cases: list[dict], limits: dict, path: Path, 
                    transform=a.get_yaxis_transform())
         a.set_ylim(1e-9, 1e-1)
         a.set_ylabel("|relative bias| of the mean square of y1 [-]")
+    from matplotlib.ticker import FuncFormatter, NullFormatter
+
+    for a in (ax, ax2):  # plain numbers on the x axes, no crowded minor labels
+        a.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        a.xaxis.set_minor_formatter(NullFormatter())
+    ax.set_xticks([1, 2, 5, 10, 20])
+    ax2.set_xticks([0.1, 0.2, 0.5, 1, 2, 5, 10])
     ax.set_xlabel("timestep dt [µs]")
     ax.set_title("Bias vs timestep (dashed verticals: MuJoCo stability limits)", fontsize=10.5)
     ax.legend(handles=handles + styles, fontsize=8, loc="lower right", framealpha=0.92)

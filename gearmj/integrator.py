@@ -1,21 +1,25 @@
 """Stability limits of MuJoCo's integrators for the linear gear pair, and the default transient.
 
-The limit is computed from the model, not guessed: for a timestep ``h`` the integrator is a
-linear one-step map ``z_{n+1} = P(h) z_n`` on the elastic state (rigid-body mode removed),
-and the limit is the largest ``h`` with spectral radius ``rho(P(h)) <= 1``, found by
-bisection.  It is set by the highest natural frequency (32.7 kHz for Table 1) and its
-damping.
+The limit is computed from the model, not guessed: for a timestep ``h`` each integrator is a
+linear one-step map ``z_{n+1} = P(h) z_n`` of the state ``z = [x, v]`` (all six DOFs), and the
+limit is the largest ``h`` whose spectral radius, leaving out the pair of eigenvalues at 1 of
+the free rotation, is ``<= 1``; it is found by bisection.  It is set by the highest natural
+frequency (32.7 kHz for Table 1) and its damping.
 
 * ``RK4``: ``P = sum_{k<=4} (h A)^k / k!``.
-* ``Euler`` (MuJoCo's semi-implicit Euler): joint damping is implicit, everything else
-  (stiffness, tendon damping) explicit: ``(M + h C_joint) (v' - v) = h (-K x - C v)``,
+* ``Euler`` (MuJoCo's semi-implicit Euler): the joint damping (``dof_damping``) is implicit,
+  everything else (stiffness, tendon damping) explicit: ``(M + h C_imp)(v' - v) = h (-K x - C v)``,
   ``x' = x + h v'``.
-* ``implicit`` / ``implicitfast``: as Euler with all damping implicit.  This model predicts
-  19.46 us for Table 1 where MuJoCo measured 19.06 us, so a factor 0.95 is applied to stay on
-  the safe side.
+* ``implicit`` / ``implicitfast``: the same with ``C_imp = diag(C)``: MuJoCo 4 treats only the
+  diagonal of the damping matrix implicitly (identified from its own one-step map to 1e-16 in
+  the integrator study, docs/integrator.md).
 
-Measured for Table 1 (bisection on real MuJoCo runs, see docs/integrator.md): Euler 4.868 us,
-RK4 13.365 us, implicitfast 19.06 us; the predicted RK4 and Euler limits agree to 4 digits.
+Predicted against measured (bisection on real MuJoCo runs) for Table 1: Euler 4.868 us,
+RK4 13.367 us, implicitfast 19.063 us; all agree to 4 digits.
+
+Because ``diag(C)`` is not ``C``, the implicit integrators do not conserve the physical
+momentum of the free rotation: started on a stationary state they let the whole train drift.
+Rollouts with those integrators therefore start at rest (``gearmj.montecarlo.Start``).
 """
 
 from __future__ import annotations
@@ -24,7 +28,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from analytic.errors import InputError
-from analytic.frf import reduce_batch
 from analytic.modes import modes
 from analytic.system import LinearSystem
 
@@ -34,23 +37,29 @@ __all__ = ["stability_limit_s", "default_transient_s", "DEFAULT_TIMESTEP_S"]
 
 #: default timestep [s]: RK4 at 10 us (see docs/integrator.md for the convergence study)
 DEFAULT_TIMESTEP_S = 1.0e-5
-_IMPLICIT_SAFETY = 0.95
 
 
 def _one_step(h: float, integrator: Integrator, M, C, K, Cimp) -> NDArray:
-    m = M.shape[0]
+    n = M.shape[0]
     if integrator is Integrator.RK4:
-        A = np.block([[np.zeros((m, m)), np.eye(m)],
+        A = np.block([[np.zeros((n, n)), np.eye(n)],
                       [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
-        Z, term, P = h * A, np.eye(2 * m), np.eye(2 * m)
+        Z, term, P = h * A, np.eye(2 * n), np.eye(2 * n)
         for k in range(1, 5):
             term = term @ Z / k
             P = P + term
         return P
     G = h * np.linalg.solve(M + h * Cimp, np.hstack([-K, -C]))
-    V = np.hstack([np.zeros((m, m)), np.eye(m)]) + G
-    X = np.hstack([np.eye(m), np.zeros((m, m))]) + h * V
+    V = np.hstack([np.zeros((n, n)), np.eye(n)]) + G
+    X = np.hstack([np.eye(n), np.zeros((n, n))]) + h * V
     return np.vstack([X, V])
+
+
+def _elastic_radius(P: NDArray) -> float:
+    """Spectral radius without the two eigenvalues closest to 1 (the free rotation)."""
+    ev = np.linalg.eigvals(P)
+    keep = np.argsort(np.abs(ev - 1.0))[2:]
+    return float(np.max(np.abs(ev[keep])))
 
 
 def stability_limit_s(gm: GearModel, system: LinearSystem, integrator: Integrator) -> float:
@@ -59,31 +68,23 @@ def stability_limit_s(gm: GearModel, system: LinearSystem, integrator: Integrato
     Parameters
     ----------
     gm : GearModel
-        The compiled model (its joint damping is what MuJoCo treats implicitly in Euler).
+        The compiled model (its joint damping is what MuJoCo's Euler treats implicitly).
     system : LinearSystem
         M, C, K extracted from ``gm``.
     integrator : Integrator
         Which integrator.
     """
-    _, T = reduce_batch(system.M[None], system.C[None], system.K[None])
-    T = T[0]
-    M, C, K = (T.T @ A @ T for A in (system.M, system.C, system.K))
+    M, C, K = system.M, system.C, system.K
     if integrator is Integrator.EULER:
-        cj = np.diag(gm.model.dof_damping[gm.qvel_index])
-        Cimp = T.T @ cj @ T
+        Cimp = np.diag(gm.model.dof_damping[gm.qvel_index])
     else:
-        Cimp = C
+        Cimp = np.diag(np.diag(C))
     w_max = 2 * np.pi * modes(system).natural_frequencies_hz[-1]
     lo, hi = 1e-3 / w_max, 10.0 / w_max
-
-    def stable(h: float) -> bool:
-        return max(abs(np.linalg.eigvals(_one_step(h, integrator, M, C, K, Cimp)))) <= 1 + 1e-12
-
     for _ in range(60):
         mid = np.sqrt(lo * hi)
-        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
-    if integrator in (Integrator.IMPLICIT, Integrator.IMPLICITFAST):
-        lo *= _IMPLICIT_SAFETY
+        stable = _elastic_radius(_one_step(mid, integrator, M, C, K, Cimp)) <= 1 + 1e-12
+        lo, hi = (mid, hi) if stable else (lo, mid)
     return float(lo)
 
 

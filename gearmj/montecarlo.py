@@ -98,8 +98,10 @@ class MonteCarloConfig:
         Welch hop [s]; segments are twice as long (rounded to a power of two in steps).
     trace_s : float
         Length of the time trace kept from rollout 0 after the transient [s].
-    start : Start
-        Initial state of each rollout (default stationary).
+    start : Start or None
+        Initial state of each rollout; ``None``: stationary for RK4 and Euler, at rest for
+        the implicit integrators (which would let a stationary start drift, see
+        :mod:`gearmj.integrator`).
     check_stability : bool
         Refuse a timestep beyond the computed stability limit (turn off only to study
         divergence detection).
@@ -117,7 +119,7 @@ class MonteCarloConfig:
     signal_period_s: float | None = None
     welch_block_s: float = 0.125
     trace_s: float = 0.0
-    start: Start = Start.STATIONARY
+    start: Start | None = None
     check_stability: bool = True
 
     def __post_init__(self) -> None:
@@ -141,6 +143,14 @@ class MonteCarloConfig:
     def n_threads(self) -> int:
         """Threads actually used."""
         return self.threads or os.cpu_count() or 1
+
+    @property
+    def start_mode(self) -> Start:
+        """The start actually used."""
+        if self.start is not None:
+            return self.start
+        implicit = self.integrator in (Integrator.IMPLICIT, Integrator.IMPLICITFAST)
+        return Start.REST if implicit else Start.STATIONARY
 
     @property
     def period_s(self) -> float:
@@ -235,14 +245,14 @@ def run_ensemble(spectrum: ErrorSpectrum, config: MonteCarloConfig, *,
                          f"{limit:.4g} s of {config.integrator.value} for this model")
     if config.transient_s is not None:
         transient = float(config.transient_s)
-    elif config.start is Start.STATIONARY:
+    elif config.start_mode is Start.STATIONARY:
         transient = 0.0
     else:
         transient = default_transient_s(system)
     if transient >= config.duration_s:
         raise InputError(f"--duration {config.duration_s:g} s must exceed the transient "
                          f"{transient:.4g} s")
-    cfg = dataclasses.replace(config, transient_s=transient)
+    cfg = dataclasses.replace(config, transient_s=transient, start=config.start_mode)
     dt = cfg.timestep_s
     n_steps = int(round(cfg.duration_s / dt))
     first_kept = int(np.ceil(transient / dt - 1e-9))  # state index j holds time (j+1) dt
@@ -273,7 +283,7 @@ def run_ensemble(spectrum: ErrorSpectrum, config: MonteCarloConfig, *,
             signals = [realisation(spectrum, cfg, i) for i in ids]
             acc = StreamStats(len(ids), len(DOFS), block=block, timestep_s=dt)
             state = np.tile(s0, (len(ids), 1))
-            if cfg.start is Start.STATIONARY:
+            if cfg.start_mode is Start.STATIONARY:
                 for r, sig in enumerate(signals):
                     x0, v0 = steady_state(system, sig)
                     state[r, 1 + gm.qpos_index] = x0

@@ -135,3 +135,30 @@ def test_integrator_names():
     assert Integrator.parse("implicitfast") is Integrator.IMPLICITFAST
     with pytest.raises(ValueError, match="not known"):
         Integrator.parse("leapfrog")
+
+
+@pytest.mark.parametrize("integrator", list(Integrator))
+def test_computed_stability_limit_matches_mujoco(integrator, mj_system):
+    """Free vibration from a perturbed state: decays just below the computed limit and grows
+    just above it (3 % either side, 4000 steps: a radius of 1.01 grows by e^40)."""
+    from gearmj.integrator import stability_limit_s
+
+    gm0 = build_model()
+    limit = stability_limit_s(gm0, mj_system, integrator)
+
+    def growth(dt: float) -> float:
+        gm = build_model(timestep_s=dt, integrator=integrator)
+        d = mujoco.MjData(gm.model)
+        rng = np.random.default_rng(0)
+        d.qpos[gm.qpos_index] = rng.normal(size=6) * 1e-7
+        d.qvel[gm.qvel_index[:4]] = rng.normal(size=4) * 1e-4  # elastic DOFs perturbed
+        e0 = np.linalg.norm(d.qvel)
+        bad = [mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL]
+        for _ in range(4000):
+            mujoco.mj_step(gm.model, d)
+        if any(d.warning[w].number for w in bad):  # MuJoCo diverged and reset the state
+            return np.inf
+        return np.linalg.norm(d.qvel) / e0
+
+    assert growth(0.97 * limit) < 10.0
+    assert growth(1.03 * limit) > 1e3
