@@ -172,7 +172,10 @@ def fig6_variable(d: dict) -> bytes:
     axes[0].set_title("Fig. 6a analogue: variable stiffness, SD 1 um")
     for key, color in (("2.5", "C3"), ("1.0", "C0"), ("0.0", "k")):
         tr = d["traces"][key]
-        axes[1].plot(tr["t_s"], tr["y1_um"], color=color, lw=0.8, label=f"SD {key} um")
+        t = np.asarray(tr["t_s"])
+        show = t <= t[0] + 0.03 if t.size else slice(None)  # 26 mesh cycles stay readable
+        axes[1].plot(t[show], np.asarray(tr["y1_um"])[show], color=color, lw=0.8,
+                     label=f"SD {key} um")
     axes[1].set_xlabel("time [s]")
     axes[1].set_ylabel("y1 [um]")
     axes[1].set_title("Fig. 6b analogue: variable stiffness, 200 N m")
