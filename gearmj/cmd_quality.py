@@ -38,7 +38,36 @@ def register(sub) -> None:
     g.add_argument("--limit", type=float, help="RMS limit of --dof (SI: m or rad)")
     g.add_argument("--psd-file", help="measured error PSD (CSV): report its equivalent class")
     p.add_argument("--dof", default=None, help="DOF of the limit (e.g. y1)")
+    p.add_argument("--confirm", type=int, action="append", default=[], metavar="CLASS",
+                   help="also run a MuJoCo Monte Carlo check at this class (repeatable)")
+    p.add_argument("--rollouts", type=int, default=8, help="rollouts per --confirm check")
+    p.add_argument("--duration", type=float, default=1.0, help="seconds per rollout [s]")
+    p.add_argument("--seed", type=int, default=0, help="root seed of the checks")
     p.set_defaults(run=_quality)
+
+
+def _confirm(args, params, table, reading) -> list[dict]:
+    """MuJoCo ensembles at the requested classes, against the analytic RMS of every DOF."""
+    import numpy as np
+
+    from analytic.spectra import band_limited_white
+
+    from .montecarlo import MonteCarloConfig, run_ensemble
+    from .results import summarise
+
+    out = []
+    for i, c in enumerate(args.confirm):
+        row = table.row(c)
+        spec = band_limited_white(*args.band, sd_m=row.error_sd_m, reading=reading)
+        seed = int(np.random.SeedSequence([args.seed, c]).generate_state(1)[0])
+        cfg = MonteCarloConfig(rollouts=args.rollouts, duration_s=args.duration, seed=seed)
+        res = summarise(run_ensemble(spec, cfg), analytic_rms=row.rms)
+        out.append({"class": c, "error_sd": row.error_sd_m, "seed": seed,
+                    "rollouts": args.rollouts, "duration": args.duration,
+                    "mc_rms": {d: res.rms[d].value for d in res.dofs},
+                    "mc_rms_ci95": {d: [res.rms[d].lo, res.rms[d].hi] for d in res.dofs},
+                    "analytic_rms": row.rms, "z_mean_square": res.z_scores()})
+    return out
 
 
 def _quality(args: argparse.Namespace) -> int:
@@ -71,6 +100,8 @@ def _quality(args: argparse.Namespace) -> int:
         measured = mean_square(system, spectrum)
         out.update(measured_error_sd=sd, equivalent_class=cls,
                    measured_rms=dict(zip(measured.dofs, map(float, measured.rms))))
+    if args.confirm:
+        out["mc_confirmation"] = _confirm(args, params, table, PsdReading(args.psd_reading))
     if args.json:
         print(dumps(out))
         return 0
@@ -88,4 +119,9 @@ def _quality(args: argparse.Namespace) -> int:
         print(f"\nmeasured error SD {out['measured_error_sd'] * 1e6:.4g} um -> meets class "
               f"{out['equivalent_class']}; rms({dof}) from the measured PSD "
               f"{out['measured_rms'][dof]:.4g}")
+    for chk in out.get("mc_confirmation", []):
+        lo, hi = chk["mc_rms_ci95"][dof]
+        print(f"MC check, class {chk['class']}: rms({dof}) {chk['mc_rms'][dof]:.4g} "
+              f"[{lo:.4g}, {hi:.4g}] vs analytic {chk['analytic_rms'][dof]:.4g} "
+              f"(z {chk['z_mean_square'][dof]:+.2f})")
     return 0

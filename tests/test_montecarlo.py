@@ -162,3 +162,20 @@ def test_computed_stability_limit_matches_mujoco(integrator, mj_system):
 
     assert growth(0.97 * limit) < 10.0
     assert growth(1.03 * limit) > 1e3
+
+
+def test_ctrl_c_keeps_finished_rollouts():
+    """A KeyboardInterrupt after the first group keeps that group and flags the run."""
+    calls = {"n": 0}
+
+    def progress(done, total):
+        calls["n"] += 1
+        if done > total // 2:  # inside the second group
+            raise KeyboardInterrupt
+
+    cfg = MonteCarloConfig(rollouts=4, duration_s=0.05, group=2, threads=2, seed=1)
+    run = run_ensemble(WHITE, cfg, progress=progress)
+    assert run.interrupted and run.completed == 2
+    assert run.stats.mean_square.shape == (2, 6)
+    full = run_ensemble(WHITE, cfg)
+    assert np.array_equal(full.stats.mean_square[:2], run.stats.mean_square)

@@ -103,3 +103,22 @@ def test_cli_limit_json(capsys):
 def test_cli_bad_input(capsys, argv, needle):
     rc, out, err = _cli(capsys, *argv)
     assert rc == 2 and out == "" and needle in err and len(err.strip().splitlines()) == 1
+
+
+def test_cli_mc_confirmation(capsys):
+    """`--confirm` runs MuJoCo at a class; the MC figure brackets the analytic one loosely.
+
+    With 4 rollouts of 0.3 s the 95 % interval is wide; the check is that it is computed from
+    a real ensemble for the class's own SD and carries its z-score (|z| < 4.5: t with 3
+    degrees of freedom exceeds 4.5 with probability ~2 %, at a fixed seed it is deterministic).
+    """
+    rc, out, _ = _cli(capsys, "quality", "--class", "9", "--confirm", "9", "--rollouts", "4",
+                      "--duration", "0.3", "--json")
+    assert rc == 0
+    d = json.loads(out)
+    chk = d["mc_confirmation"][0]
+    assert chk["class"] == 9 and chk["error_sd"] == pytest.approx(2e-6)
+    lo, hi = chk["mc_rms_ci95"]["y1"]
+    assert lo < chk["mc_rms"]["y1"] < hi
+    assert chk["analytic_rms"]["y1"] == pytest.approx(d["rms"]["y1"])
+    assert abs(chk["z_mean_square"]["y1"]) < 4.5
