@@ -61,6 +61,24 @@ def pipeline(nb: int, duration: float, chunk: int, threads: int) -> float:
     return run_ensemble(SPEC, cfg).steps_per_second
 
 
+def rollout_share(duration: float) -> dict:
+    """Noise-robust companion figure: the share of ``run_ensemble``'s wall time spent inside
+    ``mujoco.rollout`` (cProfile), i.e. the pipeline/bare ratio if the machine were quiet."""
+    import cProfile
+    import pstats
+
+    prof = cProfile.Profile()
+    cfg = MonteCarloConfig(rollouts=4, duration_s=duration, threads=2, chunk_steps=5000,
+                           group=4, seed=1)
+    prof.enable()
+    run = run_ensemble(SPEC, cfg)
+    prof.disable()
+    st = pstats.Stats(prof)
+    inside = sum(v[2] for k, v in st.stats.items() if k[2] == "<built-in method mujoco._rollout.rollout>")
+    return {"ensemble_s": run.elapsed_s, "inside_rollout_s": inside,
+            "share": inside / run.elapsed_s}
+
+
 def throughput(quick: bool) -> dict:
     threads, nb, chunk = 2, 4, 5000
     duration = 0.3 if quick else 1.0
@@ -145,7 +163,8 @@ def main() -> None:
         return
     res = {"date": time.strftime("%Y-%m-%d"), "machine": platform.processor() or platform.machine(),
            "mujoco": mujoco.__version__, "throughput": throughput(a.quick),
-           "solve_ivp": versus_solve_ivp(a.quick)}
+           "solve_ivp": versus_solve_ivp(a.quick),
+           "rollout_share": rollout_share(0.3 if a.quick else 1.0)}
     if a.memory:
         res["memory"] = memory()
     OUT.mkdir(exist_ok=True)
