@@ -164,6 +164,17 @@ def _quadrature(system: LinearSystem, spectrum: ErrorSpectrum,
     return fine, float(np.max(np.abs(fine - coarse) / scale))
 
 
+def _require_damped(system: LinearSystem) -> None:
+    """Refuse a system with an undamped elastic mode (its mean square is unbounded)."""
+    pr = pole_residue(system.M[None], system.C[None], system.K[None], system.J[None],
+                      np.array([system.k_t]), np.array([system.c_t]))
+    lam = pr.poles[0]
+    if np.any(-lam.real <= 1e-12 * np.abs(lam)):
+        f = np.abs(lam[np.argmax(lam.real)]) / (2 * np.pi)
+        raise InputError(f"the mode near {f:.4g} Hz is undamped: the mean-square response is "
+                         "unbounded; give it some damping")
+
+
 def mean_square(system: LinearSystem, spectrum: ErrorSpectrum, *,
                 quantity: Quantity = Quantity.DISPLACEMENT) -> MeanSquareResult:
     """Mean square of every DOF under ``spectrum`` (Eq. 17 over the spectrum's band).
@@ -177,6 +188,7 @@ def mean_square(system: LinearSystem, spectrum: ErrorSpectrum, *,
     quantity : Quantity
         Displacement (default) or velocity.
     """
+    _require_damped(system)
     if quantity is Quantity.ACCELERATION:
         ms, err = _quadrature(system, spectrum, quantity)
         return MeanSquareResult(system.dofs, ms, quantity, "quadrature", err)

@@ -30,6 +30,9 @@ class ModalResult:
         Undamped natural frequencies [Hz]; the rigid-body mode is exactly 0.
     damping_ratios : ndarray, shape (n,)
         Damping ratio of each mode from the damped eigenvalues [-]; 0 for the rigid mode.
+        Damped modes are listed in ascending ``|lambda|`` beside the undamped ones; under
+        heavy non-proportional damping the two sets need not correspond one to one
+        (overdamped modes appear as a pair of real poles, reported with ``zeta >= 1``).
     damped_frequencies_hz : ndarray, shape (n,)
         Damped natural frequencies ``|Im lambda| / 2 pi`` [Hz].
     mode_shapes : ndarray, shape (n, n)

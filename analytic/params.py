@@ -98,8 +98,12 @@ class GearParams:
             value = getattr(self, f.name)
             kind = f.metadata["kind"]
             if kind == "teeth":
-                if isinstance(value, bool) or not float(value).is_integer() or value < 5:
-                    raise ParameterError(f"{f.name}={value!r}: must be a whole number >= 5")
+                ok = (not isinstance(value, bool) and isinstance(value, (int, float))
+                      and math.isfinite(value) and float(value).is_integer()
+                      and 5 <= value <= 10000)
+                if not ok:
+                    raise ParameterError(f"{f.name}={value!r}: must be a whole number "
+                                         "from 5 to 10000")
                 object.__setattr__(self, f.name, int(value))
                 continue
             if isinstance(value, bool) or not isinstance(value, (int, float)):

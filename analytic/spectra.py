@@ -223,7 +223,11 @@ def white_level(sd_m: float, f_lo_hz: float, f_hi_hz: float, *,
     if not (math.isfinite(sd_m) and sd_m >= 0):
         raise InputError(f"error SD {sd_m!r} m must be finite and >= 0")
     dw = TWO_PI * (f_hi_hz - f_lo_hz)
-    return sd_m**2 / (dw if reading is PsdReading.PAPER else 2.0 * dw)
+    level = (sd_m / (dw if reading is PsdReading.PAPER else 2.0 * dw)) * sd_m
+    if not math.isfinite(level):
+        raise InputError(f"error SD {sd_m!r} m over [{f_lo_hz:g}, {f_hi_hz:g}] Hz gives a "
+                         "PSD level that is not a finite number")
+    return level
 
 
 def band_limited_white(f_lo_hz: float, f_hi_hz: float, *, sd_m: float | None = None,

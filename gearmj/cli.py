@@ -48,6 +48,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # e.g. piped into `head`
         sys.stderr.close()
         return 0
+    except OSError as exc:  # e.g. an --out or --csv path that cannot be written
+        where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
+        print(f"gearmj: error: cannot write output{where}: {exc.strerror or exc}",
+              file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("gearmj: interrupted", file=sys.stderr)
         return 130

@@ -12,7 +12,7 @@ from .extract import extract_system
 from .integrator import DEFAULT_TIMESTEP_S
 from .model import Integrator, build_model
 from .montecarlo import MonteCarloConfig, run_ensemble
-from .output import dumps, format_table
+from .output import check_writable_dir, dumps, format_table
 from .progress import ProgressBar
 from .results import summarise, write_result
 
@@ -67,6 +67,8 @@ def _mc(args: argparse.Namespace) -> int:
         rollouts=args.rollouts, duration_s=args.duration, transient_s=args.transient,
         timestep_s=args.timestep, integrator=integrator, threads=args.threads,
         seed=args.seed, chunk_steps=args.chunk)
+    if args.out:
+        check_writable_dir(args.out)  # fail now, not after the ensemble
     gm = build_model(params)
     bar = ProgressBar("gearmj mc", enabled=not args.quiet)
     if _loaded(args):

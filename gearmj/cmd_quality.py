@@ -46,7 +46,7 @@ def register(sub) -> None:
     p.set_defaults(run=_quality)
 
 
-def _confirm(args, params, table, reading) -> list[dict]:
+def _confirm(args, model, table, reading) -> list[dict]:
     """MuJoCo ensembles at the requested classes, against the analytic RMS of every DOF."""
     import numpy as np
 
@@ -61,7 +61,7 @@ def _confirm(args, params, table, reading) -> list[dict]:
         spec = band_limited_white(*args.band, sd_m=row.error_sd_m, reading=reading)
         seed = int(np.random.SeedSequence([args.seed, c]).generate_state(1)[0])
         cfg = MonteCarloConfig(rollouts=args.rollouts, duration_s=args.duration, seed=seed)
-        res = summarise(run_ensemble(spec, cfg), analytic_rms=row.rms)
+        res = summarise(run_ensemble(spec, cfg, model=model), analytic_rms=row.rms)
         out.append({"class": c, "error_sd": row.error_sd_m, "seed": seed,
                     "rollouts": args.rollouts, "duration": args.duration,
                     "mc_rms": {d: res.rms[d].value for d in res.dofs},
@@ -75,7 +75,12 @@ def _quality(args: argparse.Namespace) -> int:
     mapping = ClassMapping(Mapping(args.mapping), anchor_class=args.anchor_class,
                            anchor_sd_m=args.anchor_sd, tolerance=Tolerance(args.tolerance),
                            k=args.fraction_k)
-    system = extract_system(build_model(params))
+    if args.seed < 0:
+        raise InputError(f"--seed {args.seed}: must be >= 0")
+    model = build_model(params)
+    system = extract_system(model)
+    if args.dof is not None and args.dof not in system.dofs:
+        raise InputError(f"unknown DOF {args.dof!r}; choose from {', '.join(system.dofs)}")
     table = quality_table(system, params, mapping=mapping, band_hz=tuple(args.band),
                           reading=PsdReading(args.psd_reading))
     out: dict = {"mapping": mapping.kind.value, "assumption": mapping.describe(),
@@ -101,7 +106,7 @@ def _quality(args: argparse.Namespace) -> int:
         out.update(measured_error_sd=sd, equivalent_class=cls,
                    measured_rms=dict(zip(measured.dofs, map(float, measured.rms))))
     if args.confirm:
-        out["mc_confirmation"] = _confirm(args, params, table, PsdReading(args.psd_reading))
+        out["mc_confirmation"] = _confirm(args, model, table, PsdReading(args.psd_reading))
     if args.json:
         print(dumps(out))
         return 0

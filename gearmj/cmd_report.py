@@ -27,6 +27,9 @@ def _report(args: argparse.Namespace) -> int:
 
     if args.seed < 0:
         raise InputError(f"--seed {args.seed}: must be >= 0")
+    from .output import check_writable_dir
+
+    check_writable_dir(args.out)  # fail now, not after ten minutes of simulation
     out = build_report(args.out, quick=args.quick, params=params_from(args), seed=args.seed)
     print(out.html)
     return 0

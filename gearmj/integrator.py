@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from analytic.errors import InputError
+from analytic.frf import pole_residue
 from analytic.modes import modes
 from analytic.system import LinearSystem
 
@@ -89,13 +90,15 @@ def stability_limit_s(gm: GearModel, system: LinearSystem, integrator: Integrato
 
 
 def default_transient_s(system: LinearSystem, *, decay: float = 1e-3) -> float:
-    """Time for the slowest elastic mode's free response to decay by ``decay`` [s].
+    """Time for the slowest decaying free response to fall by ``decay`` [s].
 
-    ``t = ln(1 / decay) / min_j (zeta_j omega_j)``; 0.137 s for Table 1 (80.7 Hz mode,
-    zeta 0.0995).  The transient's share of a kept mean square is then ``<~ decay^2``.
+    ``t = ln(1 / decay) / min_j (-Re lambda_j)`` over the poles of the elastic system (an
+    overdamped mode's slow real pole counts, not its mean); 0.137 s for Table 1 (80.7 Hz
+    mode, zeta 0.0995).  The transient's share of a kept mean square is then ``<~ decay^2``.
     """
-    r = modes(system)
-    sigma = r.damping_ratios[1:] * 2 * np.pi * r.natural_frequencies_hz[1:]
-    if np.any(sigma <= 0):
+    pr = pole_residue(system.M[None], system.C[None], system.K[None], system.J[None],
+                      np.array([system.k_t]), np.array([system.c_t]))
+    sigma = -pr.poles[0].real
+    if np.any(sigma <= 1e-12 * np.abs(pr.poles[0])):
         raise InputError("a mode is undamped: the response has no stationary state to sample")
     return float(np.log(1.0 / decay) / sigma.min())

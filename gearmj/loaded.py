@@ -287,6 +287,10 @@ def run_loaded(spectrum: ErrorSpectrum, mc_config: MonteCarloConfig,
                          f"{transient:.4g} s")
     cfg = dataclasses.replace(cfg, transient_s=float(transient), start=Start.REST)
     f_mesh = mesh_frequency_hz(lc.speed_rpm, params.N1)
+    if f_mesh * cfg.timestep_s > 0.05:  # k(t) is sampled once a step: keep >= 20 per cycle
+        raise InputError(f"--speed-rpm {lc.speed_rpm:g}: mesh frequency {f_mesh:g} Hz needs "
+                         f"at least 20 steps per mesh cycle; --timestep must be <= "
+                         f"{0.05 / f_mesh:.3g} s")
     M2 = lc.load_torque(params)
     F = np.array([0.0, 0.0, 0.0, 0.0, lc.input_torque_nm, -M2])
     x0, acc = static_equilibrium(system, F)

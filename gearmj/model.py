@@ -30,6 +30,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from analytic.errors import InputError
 from analytic.params import GearParams
 from analytic.system import DOFS
 
@@ -175,6 +176,10 @@ def build_model(
         spec.option.timestep = timestep_s
     if integrator is not None:
         spec.option.integrator = integrator.mj
-    model = spec.compile()
+    try:
+        model = spec.compile()
+    except ValueError as exc:  # e.g. a mass below MuJoCo's mjMINVAL
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else "compile error"
+        raise InputError(f"MuJoCo refused these parameters: {first}") from None
     qpos, qvel = dof_indices(model)
     return GearModel(params=p, model=model, qpos_index=qpos, qvel_index=qvel)

@@ -255,8 +255,19 @@ def run_ensemble(spectrum: ErrorSpectrum, config: MonteCarloConfig, *,
     cfg = dataclasses.replace(config, transient_s=transient, start=config.start_mode)
     dt = cfg.timestep_s
     n_steps = int(round(cfg.duration_s / dt))
+    lo_w, hi_w = spectrum.band_rad_s
+    lines = (hi_w - lo_w) / (2 * np.pi) * cfg.period_s
+    if lines < 4:
+        raise InputError(f"signal period {cfg.period_s:g} s resolves only {lines:.2g} lines "
+                         f"of 1/T_p Hz in the error band: use a longer --duration")
+    if cfg.period_s / dt > 2 ** 26:
+        raise InputError(f"--timestep {dt:g} s with a {cfg.period_s:g} s signal period needs "
+                         f"{cfg.period_s / dt:.3g} samples per rollout: raise the timestep")
     first_kept = int(np.ceil(transient / dt - 1e-9))  # state index j holds time (j+1) dt
     first_kept = max(first_kept - 1, 0)
+    if n_steps - first_kept < 16:
+        raise InputError(f"--duration {cfg.duration_s:g} s leaves {n_steps - first_kept} "
+                         f"steps after the transient {transient:g} s; at least 16 are needed")
     block = 1 << int(round(np.log2(max(cfg.welch_block_s / dt, 8))))
     block = min(block, max(8, (n_steps - first_kept) // 2))
     m = gm.model

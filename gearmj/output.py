@@ -10,7 +10,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-__all__ = ["format_table", "dumps", "atomic_write_bytes", "atomic_write_text", "jsonable"]
+__all__ = ["format_table", "dumps", "atomic_write_bytes", "atomic_write_text", "jsonable",
+           "check_writable_dir"]
 
 
 def jsonable(obj: Any) -> Any:
@@ -65,6 +66,15 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def check_writable_dir(path: str | Path) -> None:
+    """Create ``path`` and prove a file can be written there (before a long computation)."""
+    d = Path(path)
+    d.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=d, prefix=".gearmj-probe.")
+    os.close(fd)
+    Path(tmp).unlink()
 
 
 def atomic_write_text(path: str | Path, text: str) -> None:

@@ -58,8 +58,9 @@ class MonteCarloResult:
         ms = self.run.stats.mean_square
         out = {}
         for i, d in enumerate(self.dofs):
-            se = ms[:, i].std(ddof=1) / np.sqrt(ms.shape[0]) if ms.shape[0] > 1 else np.nan
-            out[d] = float((ms[:, i].mean() - self.analytic_rms[d] ** 2) / se)
+            se = ms[:, i].std(ddof=1) / np.sqrt(ms.shape[0]) if ms.shape[0] > 1 else 0.0
+            diff = ms[:, i].mean() - self.analytic_rms[d] ** 2
+            out[d] = float(diff / se) if se > 0 else float("nan")
         return out
 
     def to_json(self) -> dict:
@@ -73,6 +74,8 @@ class MonteCarloResult:
             "rms": fig(self.rms), "rms_ci95": ci(self.rms),
             "analytic_rms": self.analytic_rms,
             "z_mean_square": self.z_scores() or None,
+            "z_note": ("(MC - analytic) / standard error of the mean square; Student t with "
+                       f"{self.run.completed - 1} degrees of freedom"),
             "ci_method": "Student t over independent rollouts (time averages)",
             "timestep": cfg.timestep_s, "integrator": cfg.integrator.value.lower(),
             "rollouts": self.run.completed, "rollouts_requested": cfg.rollouts,

@@ -19,7 +19,6 @@ import dataclasses
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import stats as _st
 
 __all__ = ["StreamStats", "RolloutStats", "EnsembleFigure", "ensemble", "t_interval"]
 
@@ -159,6 +158,8 @@ def t_interval(samples: NDArray, *, level: float = 0.95) -> tuple[NDArray, NDArr
     if r < 2:
         nan = np.full_like(mean, np.nan)
         return mean, nan, nan
+    from scipy import stats as _st  # imported here: scipy.stats costs ~0.4 s at start-up
+
     se = x.std(axis=0, ddof=1) / np.sqrt(r)
     q = _st.t.ppf(0.5 + level / 2, r - 1)
     return mean, mean - q * se, mean + q * se

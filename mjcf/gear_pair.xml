@@ -15,7 +15,7 @@
   tendon "length" is a twist angle and the stiffness is in N m/rad).
 
   Every other parameter set is made from this file by editing the compiled MjSpec
-  (gearmj.model.build_spec); there is no second hand-written model.
+  (gearmj.model.build_model); there is no second hand-written model.
 -->
 <mujoco model="gear_pair">
   <compiler angle="radian" autolimits="true"/>

@@ -83,11 +83,48 @@ def test_sweep_json_and_csv(capsys, tmp_path):
       "--seed", "abc"], "seed"),
     (["mc", "--error-sd", "1e-6", "--band", "0", "200", "--rollouts", "2", "--duration", "1",
       "--integrator", "verlet"], "integrator"),
+    (["mc", "--error-sd", "1e-6", "--band", "0", "200", "--rollouts", "2", "--duration", "1e-6"],
+     "longer --duration"),
+    (["mc", "--error-sd", "1e-6", "--band", "0", "200", "--rollouts", "1", "--duration", "1",
+      "--timestep", "1e-10"], "raise the timestep"),
+    (["mc", "--error-sd", "1e-6", "--band", "0", "200", "--rollouts", "2", "--duration", "0.1",
+      "--out", "/proc/version/x"], "cannot write"),
+    (["mc", "--mesh-stiffness", "rectangular", "--speed-rpm", "1e7", "--input-torque", "200",
+      "--error-sd", "0", "--band", "0", "200", "--rollouts", "1", "--duration", "0.3"],
+     "mesh cycle"),
+    (["analytic", "--error-sd", "1e200", "--band", "0", "200"], "finite"),
+    (["analytic", "--error-sd", "1e-6", "--band", "0", "200", "--set", "c_t=0", "--set",
+      "c_y1=0", "--set", "c_y2=0", "--set", "c_p=0", "--set", "c_g=0"], "undamped"),
+    (["modes", "--set", "m1=1e-300"], "MuJoCo refused"),
+    (["modes", "--set", "N1=1e300"], "N1"),
+    (["quality", "--psd-file", "/nonexistent.csv", "--dof", "foo"], "unknown DOF"),
+    (["quality", "--class", "7", "--confirm", "7", "--seed", "-1"], "--seed"),
 ])
 def test_bad_input_refused(capsys, argv, needle):
     rc, out, err = run(capsys, *argv)
     assert rc == 2 and out == ""
     assert needle in err and len(err.strip().splitlines()) == 1
+
+
+def test_toml_teeth_must_be_numbers(capsys, tmp_path):
+    f = tmp_path / "p.toml"
+    for value in ('"abc"', "[1]", '"30"', "29.5"):
+        f.write_text(f"N1 = {value}\n")
+        rc, out, err = run(capsys, "modes", "--params", str(f))
+        assert rc == 2 and "N1" in err and len(err.strip().splitlines()) == 1
+
+
+def test_cli_start_up_stays_light():
+    """Building the CLI parser must not import scipy.stats (0.4 s): `gearmj analytic` starts
+    in well under a second."""
+    import subprocess
+    import sys
+
+    code = ("import sys, gearmj.cli as c; c.build_parser(); "
+            "print('scipy.stats' in sys.modules, 'matplotlib' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == ["False", "False"]
 
 
 @pytest.mark.parametrize("content", [

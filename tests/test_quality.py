@@ -122,3 +122,17 @@ def test_cli_mc_confirmation(capsys):
     assert lo < chk["mc_rms"]["y1"] < hi
     assert chk["analytic_rms"]["y1"] == pytest.approx(d["rms"]["y1"])
     assert abs(chk["z_mean_square"]["y1"]) < 4.5
+
+
+def test_cli_mc_confirmation_uses_the_given_parameters(capsys):
+    """`--confirm` simulates the model of `--set`, not Table 1 (same seed, other result)."""
+    args = ["quality", "--class", "7", "--confirm", "7", "--rollouts", "2", "--duration",
+            "0.1", "--json"]
+    _, a, _ = _cli(capsys, *args)
+    _, b, _ = _cli(capsys, *args, "--set", "c_y1=500")
+    ca, cb = json.loads(a)["mc_confirmation"][0], json.loads(b)["mc_confirmation"][0]
+    assert ca["seed"] == cb["seed"]
+    assert ca["mc_rms"]["y1"] != cb["mc_rms"]["y1"]
+    # c_y1 = 500 N s/m raises the analytic y1 RMS by ~30 %; the MC follows it
+    assert cb["analytic_rms"]["y1"] > 1.2 * ca["analytic_rms"]["y1"]
+    assert cb["mc_rms"]["y1"] > 1.1 * ca["mc_rms"]["y1"]
