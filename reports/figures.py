@@ -23,17 +23,24 @@ def _png(fig) -> bytes:
     return buf.getvalue()
 
 
+def _decorate(ax, xlabel: str, ylabel: str, title: str | None = None) -> None:
+    """Axis labels, optional title, legend and a light grid."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title)
+    ax.legend()
+    ax.grid(True, which="both", alpha=0.3)
+
+
 def frf(d: dict) -> bytes:
     fig, ax = plt.subplots(figsize=(7.5, 4))
     ax.loglog(d["f_hz"], d["abs_H_y1"], label="|H| y1 (driving bearing)")
     ax.loglog(d["f_hz"], d["abs_H_y2"], label="|H| y2 (driven bearing)")
     for f in d["natural_frequencies_hz"][1:]:
         ax.axvline(f, color="0.6", ls=":", lw=1)
-    ax.set_xlabel("frequency [Hz]")
-    ax.set_ylabel("|Y / E| [m/m]")
-    ax.set_title("Error-to-bearing FRFs; dotted: natural frequencies")
-    ax.legend()
-    ax.grid(True, which="both", alpha=0.3)
+    _decorate(ax, "frequency [Hz]", "|Y / E| [m/m]",
+              "Error-to-bearing FRFs; dotted: natural frequencies")
     return _png(fig)
 
 
@@ -74,11 +81,8 @@ def fig6a(d: dict) -> bytes:
     ax.semilogy(f, d["analytic_psd"], color="k", lw=1.2, ls="--", label="analytic |H|^2 S")
     ax.set_xlim(0, f.max())
     ax.set_ylim(max(np.max(d["analytic_psd"]) * 1e-8, 1e-40), np.max(d["mc_hi"]) * 3)
-    ax.set_xlabel("frequency [Hz]")
-    ax.set_ylabel("PSD [m^2/(rad/s)], two-sided")
-    ax.set_title("Fig. 6a analogue: y1 spectrum, error SD 1 um, constant stiffness")
-    ax.legend()
-    ax.grid(True, alpha=0.3)
+    _decorate(ax, "frequency [Hz]", "PSD [m^2/(rad/s)], two-sided",
+              "Fig. 6a analogue: y1 spectrum, error SD 1 um, constant stiffness")
     return _png(fig)
 
 
@@ -87,11 +91,8 @@ def fig6b(d: dict) -> bytes:
     for key, color in (("2.5", "C3"), ("1.0", "C0"), ("0.0", "k")):
         tr = d["traces"][key]
         ax.plot(tr["t_s"], np.array(tr["y1"]) * UM, color=color, lw=0.9, label=f"SD {key} um")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("y1 [um]")
-    ax.set_title("Fig. 6b analogue: driving-bearing displacement after the transient")
-    ax.legend()
-    ax.grid(True, alpha=0.3)
+    _decorate(ax, "time [s]", "y1 [um]",
+              "Fig. 6b analogue: driving-bearing displacement after the transient")
     return _png(fig)
 
 
@@ -120,11 +121,7 @@ def convergence(d: dict) -> bytes:
                     color="C3", alpha=0.25, label="95 % interval")
     ax.plot(r, [x["rms"] * UM for x in d["rows"]], "o-", color="C3", ms=3, label="MC estimate")
     ax.axhline(d["analytic_rms"] * UM, color="k", ls="--", label="analytic")
-    ax.set_xlabel("rollouts")
-    ax.set_ylabel("RMS y1 [um]")
-    ax.set_title("Convergence of the Monte Carlo estimate (SD 1 um)")
-    ax.legend()
-    ax.grid(True, alpha=0.3)
+    _decorate(ax, "rollouts", "RMS y1 [um]", "Convergence of the Monte Carlo estimate (SD 1 um)")
     return _png(fig)
 
 
