@@ -186,9 +186,6 @@ def test_damping_range_may_start_at_zero():
     assert np.all(np.isfinite(got.mean_square)) and np.all(got.mean_square > 0)
 
 
-def test_empty_value_array_is_refused_or_empty():
-    try:
-        got = sweep(GearParams(), "k_y1", np.array([]), WHITE)
-    except InputError:
-        return
-    assert got.mean_square.shape == (0, len(DOFS))
+def test_empty_value_array_is_refused():
+    with pytest.raises(InputError, match="non-empty"):
+        sweep(GearParams(), "k_y1", np.array([]), WHITE)
