@@ -80,6 +80,7 @@ class MonteCarloResult:
             "timestep": cfg.timestep_s, "integrator": cfg.integrator.value.lower(),
             "rollouts": self.run.completed, "rollouts_requested": cfg.rollouts,
             "duration": cfg.duration_s, "transient": cfg.transient_s, "seed": cfg.seed,
+            "start": cfg.start_mode.value, "signal_period": cfg.period_s,
             "threads": cfg.n_threads, "n_steps": self.run.n_steps,
             "steps_per_second": self.run.steps_per_second,
             "elapsed_s": self.run.elapsed_s, "interrupted": self.run.interrupted,
