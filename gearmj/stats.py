@@ -72,18 +72,24 @@ class StreamStats:
         Block length ``B`` in samples (Welch segment is ``2 B``).
     timestep_s : float
         Sample spacing [s].
+    psd_max_hz : float
+        Highest Welch frequency kept [Hz] (the PSD is stored per rollout for its interval,
+        so this bounds the memory per rollout).
     """
 
-    def __init__(self, rollouts: int, ndof: int, *, block: int, timestep_s: float) -> None:
+    def __init__(self, rollouts: int, ndof: int, *, block: int, timestep_s: float,
+                 psd_max_hz: float = 5000.0) -> None:
         self.block = int(block)
         self.dt = float(timestep_s)
+        freq = np.fft.rfftfreq(2 * self.block, self.dt)
+        self._nkeep = int(np.searchsorted(freq, psd_max_hz, side="right"))
         self._buf = np.zeros((rollouts, ndof, 0))
         self._prev: NDArray | None = None
         self._sum = np.zeros((rollouts, ndof))
         self._sum2 = np.zeros((rollouts, ndof))
         self._n = 0
         self._win = np.hanning(2 * self.block + 1)[:-1]  # periodic Hann, as scipy's "hann"
-        self._psd = np.zeros((rollouts, self.block + 1, ndof))
+        self._psd = np.zeros((rollouts, self._nkeep, ndof))
         self._nseg = 0
 
     def push(self, y: NDArray) -> None:
@@ -106,7 +112,7 @@ class StreamStats:
         if self._prev is not None:
             seg = np.concatenate([self._prev, blk], axis=2)
             seg = seg - seg.mean(axis=2, keepdims=True)
-            spec = np.fft.rfft(seg * self._win, axis=2)
+            spec = np.fft.rfft(seg * self._win, axis=2)[:, :, :self._nkeep]
             self._psd += np.swapaxes(np.abs(spec) ** 2, 1, 2)
             self._nseg += 1
         self._prev = blk.copy()
@@ -124,8 +130,11 @@ class StreamStats:
         # one-sided per Hz, as scipy.signal.welch(scaling="density"), then to two-sided/rad/s
         scale = 1.0 / (fs * np.sum(self._win ** 2))
         g = self._psd * scale / max(self._nseg, 1)
-        g[:, 1:-1] *= 2.0
         freq = np.fft.rfftfreq(nper, self.dt)
+        g[:, 1:] *= 2.0
+        if self._nkeep == freq.size:  # the Nyquist bin, when kept, is not doubled
+            g[:, -1] /= 2.0
+        freq = freq[:self._nkeep]
         return RolloutStats(mean, ms, np.maximum(ms - mean ** 2, 0.0), n, freq,
                             g / (4 * np.pi), self._nseg)
 
