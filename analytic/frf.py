@@ -26,7 +26,7 @@ from .system import LinearSystem
 
 __all__ = [
     "Quantity", "FrequencyResponse", "frequency_response", "receptance",
-    "PoleResidue", "pole_residue", "reduce_batch",
+    "PoleResidue", "pole_residue", "pole_residue_of", "require_damped", "reduce_batch",
 ]
 
 
@@ -182,3 +182,21 @@ def pole_residue(M: NDArray, C: NDArray, K: NDArray, J: NDArray, k_t: NDArray,
     g = r * (k_t[:, None] + c_t[:, None] * lam)[:, None, :]
     direct = c_t[:, None] * np.einsum("boj,bj->bo", cout, bvec)
     return PoleResidue(lam, g, direct, cond)
+
+
+def pole_residue_of(system: LinearSystem, *,
+                    quantity: Quantity = Quantity.DISPLACEMENT) -> PoleResidue:
+    """:func:`pole_residue` of one system (a stack of one)."""
+    return pole_residue(system.M[None], system.C[None], system.K[None], system.J[None],
+                        np.array([system.k_t]), np.array([system.c_t]), quantity=quantity)
+
+
+def require_damped(poles: NDArray, message: str) -> None:
+    """Raise ``InputError(message)`` if a pole has no decay (an undamped elastic mode).
+
+    ``message`` may contain ``{f_hz}``, the frequency of the least damped pole.
+    """
+    lam = np.asarray(poles).ravel()
+    if np.any(-lam.real <= 1e-12 * np.abs(lam)):
+        f = np.abs(lam[np.argmax(lam.real)]) / (2 * np.pi)
+        raise InputError(message.format(f_hz=f))

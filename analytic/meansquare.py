@@ -25,7 +25,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import InputError
-from .frf import PoleResidue, Quantity, frequency_response, pole_residue
+from .frf import (PoleResidue, Quantity, frequency_response, pole_residue, pole_residue_of,
+                  require_damped)
 from .spectra import ErrorSpectrum, PiecewiseLinearSpectrum
 from .system import LinearSystem
 
@@ -129,13 +130,11 @@ def mean_square_batch(M: NDArray, C: NDArray, K: NDArray, J: NDArray, k_t: NDArr
     return _closed_form(pr, spectrum)
 
 
-def _breakpoints(system: LinearSystem, lo: float, hi: float,
+def _breakpoints(poles: NDArray, lo: float, hi: float,
                  extra: ArrayLike = ()) -> NDArray[np.float64]:
-    """Quadrature interval ends: band edges, spectrum nodes and a ladder around each mode."""
-    pr = pole_residue(system.M[None], system.C[None], system.K[None], system.J[None],
-                      np.array([system.k_t]), np.array([system.c_t]))
+    """Quadrature interval ends: band edges, spectrum nodes and a ladder around each pole."""
     pts = [lo, hi, *np.asarray(extra, float)]
-    for lam in pr.poles[0]:
+    for lam in poles:
         wd, gamma = abs(lam.imag), max(abs(lam.real), 1e-12)
         for k in (0.0, 0.25, 0.5, 1, 2, 4, 8, 16, 32, 64):
             pts += [wd - k * gamma, wd + k * gamma]
@@ -153,26 +152,17 @@ def _gauss(system: LinearSystem, spectrum: ErrorSpectrum, quantity: Quantity,
     return 2.0 * np.einsum("k,kd->d", weights * spectrum.S(nodes), np.abs(H) ** 2)
 
 
-def _quadrature(system: LinearSystem, spectrum: ErrorSpectrum,
-                quantity: Quantity) -> tuple[NDArray, float]:
+def _quadrature(system: LinearSystem, spectrum: ErrorSpectrum, quantity: Quantity,
+                poles: NDArray | None = None) -> tuple[NDArray, float]:
     lo, hi = spectrum.band_rad_s
     extra = spectrum.omega_rad_s if isinstance(spectrum, PiecewiseLinearSpectrum) else ()
-    pts = _breakpoints(system, lo, hi, extra)
+    if poles is None:
+        poles = pole_residue_of(system).poles[0]
+    pts = _breakpoints(poles, lo, hi, extra)
     fine = _gauss(system, spectrum, quantity, pts, 64)
     coarse = _gauss(system, spectrum, quantity, pts, 32)
     scale = np.maximum(np.abs(fine), np.finfo(float).tiny)
     return fine, float(np.max(np.abs(fine - coarse) / scale))
-
-
-def _require_damped(system: LinearSystem) -> None:
-    """Refuse a system with an undamped elastic mode (its mean square is unbounded)."""
-    pr = pole_residue(system.M[None], system.C[None], system.K[None], system.J[None],
-                      np.array([system.k_t]), np.array([system.c_t]))
-    lam = pr.poles[0]
-    if np.any(-lam.real <= 1e-12 * np.abs(lam)):
-        f = np.abs(lam[np.argmax(lam.real)]) / (2 * np.pi)
-        raise InputError(f"the mode near {f:.4g} Hz is undamped: the mean-square response is "
-                         "unbounded; give it some damping")
 
 
 def mean_square(system: LinearSystem, spectrum: ErrorSpectrum, *,
@@ -188,18 +178,21 @@ def mean_square(system: LinearSystem, spectrum: ErrorSpectrum, *,
     quantity : Quantity
         Displacement (default) or velocity.
     """
-    _require_damped(system)
+    pr = pole_residue_of(system)  # one eigen-decomposition serves every path below
+    poles = pr.poles[0]
+    require_damped(poles, "the mode near {f_hz:.4g} Hz is undamped: the mean-square "
+                          "response is unbounded; give it some damping")
     if quantity is Quantity.ACCELERATION:
-        ms, err = _quadrature(system, spectrum, quantity)
+        ms, err = _quadrature(system, spectrum, quantity, poles)
         return MeanSquareResult(system.dofs, ms, quantity, "quadrature", err)
     if isinstance(spectrum, PiecewiseLinearSpectrum):
-        ms, bound = mean_square_batch(system.M[None], system.C[None], system.K[None],
-                                      system.J[None], np.array([system.k_t]),
-                                      np.array([system.c_t]), spectrum, quantity=quantity)
+        if quantity is not Quantity.DISPLACEMENT:
+            pr = pole_residue_of(system, quantity=quantity)
+        ms, bound = _closed_form(pr, spectrum)
         if np.all(bound[0] <= MAX_BOUND):
             return MeanSquareResult(system.dofs, np.maximum(ms[0], 0.0), quantity,
                                     "closed-form", float(bound[0].max()))
-    ms, err = _quadrature(system, spectrum, quantity)
+    ms, err = _quadrature(system, spectrum, quantity, poles)
     return MeanSquareResult(system.dofs, ms, quantity, "quadrature", err)
 
 
@@ -210,8 +203,7 @@ def mean_square_unbounded_white(system: LinearSystem, level_m2_per_rad_s: float)
     """
     if not (np.isfinite(level_m2_per_rad_s) and level_m2_per_rad_s >= 0):
         raise InputError(f"PSD level {level_m2_per_rad_s!r} must be finite and >= 0")
-    pr = pole_residue(system.M[None], system.C[None], system.K[None], system.J[None],
-                      np.array([system.k_t]), np.array([system.c_t]))
+    pr = pole_residue_of(system)
     beta = _beta(pr)
     total = np.real(beta.sum(axis=-1))[0]
     ms = 2 * np.pi * level_m2_per_rad_s * total

@@ -27,8 +27,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from analytic.errors import InputError
-from analytic.frf import pole_residue
+from analytic.frf import pole_residue_of, require_damped
 from analytic.modes import modes
 from analytic.system import LinearSystem
 
@@ -96,9 +95,6 @@ def default_transient_s(system: LinearSystem, *, decay: float = 1e-3) -> float:
     overdamped mode's slow real pole counts, not its mean); 0.137 s for Table 1 (80.7 Hz
     mode, zeta 0.0995).  The transient's share of a kept mean square is then ``<~ decay^2``.
     """
-    pr = pole_residue(system.M[None], system.C[None], system.K[None], system.J[None],
-                      np.array([system.k_t]), np.array([system.c_t]))
-    sigma = -pr.poles[0].real
-    if np.any(sigma <= 1e-12 * np.abs(pr.poles[0])):
-        raise InputError("a mode is undamped: the response has no stationary state to sample")
-    return float(np.log(1.0 / decay) / sigma.min())
+    poles = pole_residue_of(system).poles[0]
+    require_damped(poles, "a mode is undamped: the response has no stationary state to sample")
+    return float(np.log(1.0 / decay) / (-poles.real).min())

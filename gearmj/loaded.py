@@ -175,7 +175,7 @@ def psd_peaks(freq_hz: NDArray, psd: NDArray, count: int = 3) -> tuple[float, ..
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class LoadedRun:
+class LoadedRun(MonteCarloRun):
     """Outcome of :func:`run_loaded` (SI units; DOF arrays in Eq. 11 order).
 
     ``stats``, ``n_steps``, ``elapsed_s``, ``completed``, ``interrupted``, ``trace_t_s`` and
@@ -187,17 +187,8 @@ class LoadedRun:
     peaks of the ensemble Welch PSD.  ``method`` is ``rollout`` or ``mj_step+mjcb_passive``.
     """
 
-    config: MonteCarloConfig
     loaded: LoadedConfig
     params: GearParams
-    stats: RolloutStats
-    dofs: tuple[str, ...]
-    n_steps: int
-    elapsed_s: float
-    completed: int
-    interrupted: bool
-    trace_t_s: NDArray[np.float64]
-    trace: NDArray[np.float64]
     static_deflection: NDArray[np.float64]
     static_mesh_deflection_m: float
     load_torque_nm: float
@@ -209,17 +200,9 @@ class LoadedRun:
     mean_acceleration_rad_s2: float
     method: str
 
-    @property
-    def steps_per_second(self) -> float:
-        """All simulated rollout steps divided by the wall time."""
-        return self.completed * self.n_steps / self.elapsed_s
-
     def as_monte_carlo_run(self) -> MonteCarloRun:
-        """The statistics as a :class:`MonteCarloRun` (for :func:`gearmj.results.summarise`)."""
-        return MonteCarloRun(config=self.config, stats=self.stats, dofs=self.dofs,
-                             n_steps=self.n_steps, elapsed_s=self.elapsed_s,
-                             completed=self.completed, interrupted=self.interrupted,
-                             trace_t_s=self.trace_t_s, trace=self.trace)
+        """The run as a plain :class:`MonteCarloRun` (it is one; kept for callers)."""
+        return self
 
     def to_json(self) -> dict:
         """The ``gearmj mc --json`` keys plus the loaded-run figures."""
@@ -389,7 +372,8 @@ def run_loaded(spectrum: ErrorSpectrum, mc_config: MonteCarloConfig,
     peaks = {dof: psd_peaks(stats.psd_freq_hz, psd[:, i]) for i, dof in enumerate(DOFS)}
     lost_all = np.concatenate(lost)
     return LoadedRun(
-        cfg, lc, params, stats, DOFS, n_steps, elapsed, completed, interrupted,
-        (first_kept + 1 + np.arange(trace.shape[0])) * dt, trace, x0, float(J @ x0), M2,
+        cfg, stats, DOFS, n_steps, elapsed, completed, interrupted,
+        (first_kept + 1 + np.arange(trace.shape[0])) * dt, trace, lc, params, x0,
+        float(J @ x0), M2,
         f_mesh, float(lost_all.mean()), lost_all, peaks, expected_acc,
         float(np.concatenate(accel).mean()), "mj_step+mjcb_passive" if backlash else "rollout")

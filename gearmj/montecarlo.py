@@ -236,8 +236,8 @@ def run_ensemble(spectrum: ErrorSpectrum, config: MonteCarloConfig, *,
     progress : callable, optional
         Called as ``progress(done_steps, total_steps)`` after every chunk.
     """
-    base = model if model is not None else build_model()
-    gm = build_model(base.params, timestep_s=config.timestep_s, integrator=config.integrator)
+    params = model.params if model is not None else None
+    gm = build_model(params, timestep_s=config.timestep_s, integrator=config.integrator)
     system = extract_system(gm)
     limit = stability_limit_s(gm, system, config.integrator)
     if config.check_stability and config.timestep_s > limit:

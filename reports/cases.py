@@ -19,6 +19,7 @@ from gearmj.extract import extract_system
 from gearmj.integrator import DEFAULT_TIMESTEP_S, stability_limit_s
 from gearmj.model import Integrator, build_model
 from gearmj.montecarlo import MonteCarloConfig, MonteCarloRun, run_ensemble
+from gearmj.results import summarise
 
 __all__ = ["ReportSize", "FULL", "QUICK", "McPoint", "mc_point", "case_seed", "log"]
 
@@ -108,12 +109,8 @@ def mc_point(params: GearParams, spectrum: ErrorSpectrum, *, rollouts: int, dura
     cfg = MonteCarloConfig(rollouts=rollouts, duration_s=duration_s, timestep_s=dt, seed=seed,
                            trace_s=trace_s)
     run = run_ensemble(spectrum, cfg, model=gm)
-    an = mean_square(system, spectrum).mean_square
-    i = system.dofs.index(dof)
-    ms = run.stats.mean_square[:, i]
-    from gearmj.stats import t_interval
-
-    m, lo, hi = t_interval(ms[:, None])
-    se = ms.std(ddof=1) / np.sqrt(ms.size)
-    return McPoint(float(np.sqrt(an[i])), float(np.sqrt(m[0])), float(np.sqrt(max(lo[0], 0))),
-                   float(np.sqrt(max(hi[0], 0))), float((m[0] - an[i]) / se), run, an)
+    an = mean_square(system, spectrum)
+    res = summarise(run, analytic_rms=dict(zip(an.dofs, map(float, an.rms))))
+    fig = res.rms[dof]
+    return McPoint(res.analytic_rms[dof], fig.value, fig.lo, fig.hi, res.z_scores()[dof], run,
+                   an.mean_square)
