@@ -83,3 +83,21 @@ def quick_report(installed_wheel):
     out = installed_wheel.workdir.parent / "report"
     r = installed_wheel.run("gearmj", "report", "--quick", "--out", str(out))
     return out, json.loads((out / "results.json").read_text(encoding="utf-8")), r.stdout
+
+
+#: session fixtures that build and install the wheel: every test that uses one runs on one
+#: pytest-xdist worker, so the wheel and the quick report are made once
+_WHEEL_FIXTURES = frozenset({"installed_wheel", "quick_report"})
+
+
+def pytest_collection_modifyitems(config, items):
+    """Group the tests for ``--dist loadgroup``: a module's tests stay on one worker (its
+    module-scoped fixtures are computed once), and the tests of the installed wheel form one
+    group that is put first (its quick report is the longest single piece of the suite)."""
+    def wheel(item) -> bool:
+        return bool(_WHEEL_FIXTURES & set(getattr(item, "fixturenames", ())))
+
+    for item in items:
+        group = "installed-wheel" if wheel(item) else item.nodeid.split("::", 1)[0]
+        item.add_marker(pytest.mark.xdist_group(group))
+    items.sort(key=lambda item: not wheel(item))
