@@ -54,6 +54,12 @@ def test_section_and_figure_in_the_html(report):
     assert any(p.name == "design_measured.png" for p in res.figures)
 
 
+def m_html(report) -> str:
+    """The section's paragraph in the report's HTML."""
+    html = report[2]
+    return html[html.index("Measured transmission error"):]
+
+
 def test_json_equals_a_direct_measured_runup(report, record):
     _, doc, _ = report
     m = doc["measured"]
@@ -62,6 +68,7 @@ def test_json_equals_a_direct_measured_runup(report, record):
     direct = measured_runup(load_train(str(TRAIN)), [str(record)],
                             MeasuredConfig(ErrorKind.ANGLE, SPEED[0]), grid)
     assert m["outputs"] == list(direct[0].names)
+    assert m["method"] == "lti" and "constant-mesh model" in m_html(report)
     for j, n in enumerate(direct[0].names):
         lines = np.sqrt([r.lines_mean_square[j] for r in direct])
         resid = np.sqrt([r.residual_mean_square[j] for r in direct])

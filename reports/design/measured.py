@@ -4,7 +4,12 @@ Angle records (one per gear, named after it) go through :func:`gearmj.sim.measur
 over the report's speed range: every output's RMS against speed, the shaft-order lines and the
 residual apart, one figure and a table at each output's worst speed.  A time record holds one
 speed: :func:`gearmj.sim.measured.measured_prediction` gives every output's mean square with
-its interval.  Both use the constant-mesh (LTI) model of the train.
+its interval.  Angle records go through the time-varying mesh (LPTV) where a mesh of the
+train has a time-varying stiffness model of its own, and through the constant-mesh (LTI)
+model otherwise (also when the report's ``--mesh-stiffness`` varies: the harmonic ladder of
+the records' lines is not yet fast or convergent enough on a two-stage train, measured 6 min
+and no convergence at 41 harmonics for three speeds); a time record always through the LTI
+model.  The JSON's ``method`` and the text say which.
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gearmj.analytic.excitation.measured import ErrorKind
+from gearmj.analytic.lptv.measuredlines import LptvAngleResponse
 from gearmj.sim.measured import MeasuredConfig, measured_prediction, measured_runup
 
 from ..htmlbits import e, f, img, table
@@ -65,6 +71,8 @@ class MeasuredSection:
         Angle: the residual's interval, time: the mean square's interval, as RMS [unit].
     level : float
         Confidence level of the intervals.
+    method : str
+        ``"lptv"`` (time-varying mesh) or ``"lti"`` (constant mesh).
     """
 
     kind: ErrorKind
@@ -77,6 +85,7 @@ class MeasuredSection:
     residual_rms: NDArray[np.float64]
     interval_rms: NDArray[np.float64]
     level: float
+    method: str
 
     @property
     def worst(self) -> NDArray[np.int64]:
@@ -106,13 +115,14 @@ def measured_section(train, measured: MeasuredInputs, speed_rpm: tuple[float, fl
         resid = np.sqrt([r.residual_mean_square for r in res])
         total = np.sqrt([r.mean_square for r in res])
         iv = np.sqrt([r.residual_interval for r in res])
+        method = "lptv" if isinstance(res[0], LptvAngleResponse) else "lti"
         return MeasuredSection(measured.kind, files, res[0].names, res[0].units, grid, total,
-                               lines, resid, iv, res[0].level)
+                               lines, resid, iv, res[0].level, method)
     res = measured_prediction(train, files, MeasuredConfig(ErrorKind.TIME))
     empty = np.empty((0, len(res.names)))
     return MeasuredSection(measured.kind, files, res.names, res.units, np.empty(0),
                            np.sqrt(res.mean_square)[None, :], empty, empty,
-                           np.sqrt(res.interval)[None], res.level)
+                           np.sqrt(res.interval)[None], res.level, "lti")
 
 
 def measured_json(s: MeasuredSection) -> dict:
@@ -121,7 +131,7 @@ def measured_json(s: MeasuredSection) -> dict:
         return {n: a[:, j] for j, n in enumerate(s.names)}
 
     out = {"error_kind": s.kind.value, "files": list(s.files), "outputs": list(s.names),
-           "units": dict(zip(s.names, s.units)), "method": "lti", "level": s.level,
+           "units": dict(zip(s.names, s.units)), "method": s.method, "level": s.level,
            "rms": by(s.rms)}
     if s.kind is ErrorKind.ANGLE:
         w = s.worst
@@ -178,7 +188,9 @@ def measured_html(s: MeasuredSection, figs: dict, number: int) -> str:
                 for j, (n, u) in enumerate(zip(s.names, s.units))]
         head = ["output", "unit", "worst speed [rpm]", "RMS", "lines RMS", "residual RMS",
                 f"residual {s.level:.0%} interval"]
-        text = (f"<p>Angle records {files} through the constant-mesh model at "
+        model = ("time-varying mesh (LPTV)" if s.method == "lptv" else
+                 "constant-mesh model")
+        text = (f"<p>Angle records {files} through the {model} at "
                 f"{s.speed_rpm.size} input speeds from {s.speed_rpm[0]:g} to "
                 f"{s.speed_rpm[-1]:g} rpm: the shaft-order lines exactly, the residual of "
                 "the records as a random error. The table gives each output at its worst "
