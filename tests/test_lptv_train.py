@@ -296,3 +296,21 @@ def test_a_phase_that_changes_no_figure_is_refused_on_the_pair(capsys):
     rc, out, err = run(capsys, "analytic", "--mesh-stiffness", "rectangular",
                        "--stiffness-phase", "1", "--input-torque", "200")
     assert rc == 2 and out == "" and "time origin" in err and err.count("\n") == 1
+
+
+def test_an_idle_branch_is_named_on_stderr(capsys):
+    """The branched tree with its load on load_b: mesh_1 (p1b-w2, towards load_a) carries no
+    static force, and the analytic command says so in one line (its JSON agrees: 0 N there,
+    the other meshes loaded); two_stage, a chain, says nothing."""
+    branched = str(Path(__file__).parent / "data" / "branched_three_stage.toml")
+    args = ["--mesh-stiffness", "rectangular", "--input-torque", "200", "--speed-rpm", "1800",
+            "--json"]
+    assert main(["analytic", "--train", branched, *args]) == 0
+    out = capsys.readouterr()
+    err = [line for line in out.err.splitlines() if "static force" in line]
+    assert len(err) == 1 and "mesh_1 carries no static force" in err[0] and "load_b" in err[0]
+    static = {m: v["static_force_n"] for m, v in json.loads(out.out)["meshes"].items()}
+    assert abs(static["mesh_1"]) <= 1e-9 * max(map(abs, static.values()))
+    assert min(abs(static["mesh_0"]), abs(static["mesh_2"])) > 100.0
+    assert main(["analytic", "--train", str(EXAMPLES / "two_stage.toml"), *args]) == 0
+    assert "static force" not in capsys.readouterr().err

@@ -34,7 +34,8 @@ from gearmj.analytic.errors import InputError
 from gearmj.analytic.excitation.spectra import ErrorSpectrum
 from gearmj.analytic.lptv.meshstiffness import (MeshStiffness, contact_ratio, split_choice,
                                                 stiffness_from_keys)
-from gearmj.analytic.lptv.geometrymesh import exact_contact_ratio, geometry_builder
+from gearmj.analytic.lptv.geometrymesh import (exact_contact_ratio, geometry_builder,
+                                               static_mesh_forces)
 from gearmj.analytic.lptv.model import MeshError, torque_load
 from gearmj.analytic.lti.outputs import OutputMap
 
@@ -122,6 +123,26 @@ class LoadedCase:
                   f"{op.load_torque_nm:g} N m on {op.load_body} are not balanced (balance: "
                   f"{op.balancing_torque_nm:g} N m): figures are the elastic motion about the "
                   "accelerating train", file=sys.stderr)
+
+    def warn_unloaded(self, command: str) -> None:
+        """Say on stderr which meshes carry no static force although a torque is applied.
+
+        In a branched train the load body (``--load``, default the last inertia) is on one
+        branch; a branch that ends at another body takes no torque, so its meshes idle.  Under
+        backlash, or errors larger than their (zero) static deflection, their teeth part, and
+        a linear reference (LTI or LPTV) does not describe them.
+        """
+        op = self.op
+        if op.input_torque_nm == 0.0 and op.load_torque_nm == 0.0:
+            return
+        f = np.abs(static_mesh_forces(self.choice.system, self.force))
+        idle = [k.name for k, fm in zip(self.keys, f) if fm <= 1e-9 * f.max()]
+        if idle and f.max() > 0:
+            print(f"gearmj {command}: mesh{'es' if len(idle) > 1 else ''} {', '.join(idle)} "
+                  f"carr{'y' if len(idle) > 1 else 'ies'} no static force: no torque acts on "
+                  f"{'their branches' if len(idle) > 1 else 'its branch'} (the load is on "
+                  f"{op.load_body}); unloaded teeth part under backlash or errors, where no "
+                  "linear reference holds", file=sys.stderr)
 
 
 def pair_drive(params) -> Drive:
@@ -215,4 +236,5 @@ def loaded_case(args: argparse.Namespace, *, speed_rpm: float, command: str) -> 
         spectra = None
     case = LoadedCase(choice, keys, stiffness, op, force, spectra, dict(built))
     case.warn_unbalanced(command)
+    case.warn_unloaded(command)
     return case
