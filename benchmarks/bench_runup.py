@@ -119,7 +119,7 @@ def eig_floor(model, system, outputs, speeds: np.ndarray) -> dict:
         if b.circular or b.coef.shape[2] <= blockweights.LARGE_BLOCK:
             continue
         gm = blockweights.GramMap.of(b)
-        G = gm.gram_matrices(H)                         # (4 nout, r, r)
+        G = gm.solved_matrices(H)                       # (4 nout, size, size)
         n = speeds.size * H.shape[-1]
         batches = -(-n // G.shape[0])
 
@@ -131,7 +131,7 @@ def eig_floor(model, system, outputs, speeds: np.ndarray) -> dict:
                 t0 = time.perf_counter()
                 with ThreadPoolExecutor(workers) as pool:
                     list(pool.map(solve, range(batches)))
-                out[f"eigvalsh_{batches * G.shape[0]}x{gm.rank}_{label}_s"] = time.perf_counter() - t0
+                out[f"eigvalsh_{batches * G.shape[0]}x{gm.size}_{label}_s"] = time.perf_counter() - t0
     return out
 
 

@@ -68,12 +68,37 @@ def test_sparse_gram_weights_are_the_dense_eigenvalues(reducer):
     speeds = np.array([300.0, 1317.0, 2864.0, 6000.0])
     H = _H(model, system, outputs, speeds)
     gm = GramMap.of(large[0])
-    fast = -np.sort(-gm.weights(H), axis=-1)                        # (S, nout, 176)
+    fast = -np.sort(-gm.weights(H), axis=-1)                        # (S, nout, 166)
     full = -np.sort(-stacked_weights(H, large, False), axis=-1)     # (S, nout, 200)
     top = full.max(axis=-1, keepdims=True)
-    assert np.all(np.abs(fast - full[..., :gm.rank]) <= ROUND_OFF * top)
-    assert np.all(full[..., gm.rank:] <= ROUND_OFF * top)   # what the basis leaves out is 0
+    assert fast.shape[-1] == gm.size < gm.rank
+    assert np.all(np.abs(fast - full[..., :gm.size]) <= ROUND_OFF * top)
+    assert np.all(full[..., gm.size:] <= ROUND_OFF * top)   # what the bases leave out is 0
     assert np.all(fast.sum(-1) == pytest.approx(full.sum(-1), rel=ROUND_OFF))
+
+
+def test_groups_capped_by_their_lines(reducer):
+    """Five lines of the reducer each see four variables that no other line sees: each such
+    group has rank 2 (the real and imaginary parts of one line), so the solved matrices
+    have 176 - 5 x 2 = 166 rows; without the compression every case is solved at 176 and
+    the ten extra weights are zeros to round-off."""
+    system, outputs, model, large = reducer
+    gm = GramMap.of(large[0])
+    assert [(lines.size, c.shape[-1]) for lines, c in gm.groups] == [(1, 4)] * 5
+    assert (gm.rank, gm.n_keep, gm.size) == (176, 156, 166)
+    H = _H(model, system, outputs, np.array([300.0, 2500.0, 6000.0]))
+    plain = GramMap.of(large[0], compress=False)
+    assert plain.size == plain.rank == 176 and not plain.groups
+    a = -np.sort(-plain.weights(H), axis=-1)
+    b = -np.sort(-gm.weights(H), axis=-1)
+    top = a[..., :1]
+    assert np.all(np.abs(a[..., :166] - b) <= ROUND_OFF * top)
+    assert np.all(a[..., 166:] <= ROUND_OFF * top)
+    # the solved matrices are the Gram matrices in another orthonormal basis: same trace
+    G, S = gm.gram_matrices(H), gm.solved_matrices(H)
+    assert S.shape[1:] == (166, 166)
+    assert np.allclose(np.trace(S, axis1=1, axis2=2), np.trace(G, axis1=1, axis2=2),
+                       rtol=ROUND_OFF, atol=0)
 
 
 def test_batches_do_not_change_the_weights(reducer, monkeypatch):

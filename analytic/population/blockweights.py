@@ -118,6 +118,28 @@ def _range_basis(coef: NDArray) -> NDArray:
     return q
 
 
+def _compressible_groups(seen: NDArray) -> tuple[NDArray, list[tuple[NDArray, NDArray]]]:
+    """Variables that keep their place, and the groups whose rank is capped by their lines.
+
+    ``seen`` (nl, r) says which line sees which variable.  Variables seen by exactly the
+    same set of lines ``L`` form a group; the group's columns of the real response matrix
+    are non-zero only in those lines' ``2 |L|`` rows, so the group has rank ``2 |L|`` at
+    most.  Returns the variables outside every group with more than ``2 |L|`` members, and
+    each such group as (its variables, its lines).
+    """
+    keys: dict[bytes, list[int]] = {}
+    for v in range(seen.shape[1]):
+        keys.setdefault(np.packbits(seen[:, v]).tobytes(), []).append(v)
+    groups, grouped = [], set()
+    for members in keys.values():
+        lines = np.flatnonzero(seen[:, members[0]])
+        if len(members) > 2 * lines.size:
+            groups.append((np.array(members), lines))
+            grouped.update(members)
+    keep = np.array([v for v in range(seen.shape[1]) if v not in grouped], np.int64)
+    return keep, groups
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class GramMap:
     """The sparse map from line products to the reduced Gram matrix of one real block.
@@ -130,12 +152,19 @@ class GramMap:
         Rows that take the conjugate response.
     n_mesh : int
     rank : int
-        Size of the reduced Gram matrix (the variables that some line sees).
+        Size of the Gram matrix (the variables that some line sees).
     lower : tuple of ndarray
         Row and column indices of the lower-triangle entries that some line reaches.
     matrix : scipy.sparse.csr_matrix, shape (n_entries, 2 nl nmesh^2)
         Entry ``e`` of the lower triangle is ``matrix[e] @ [Re h, Im h]`` with ``h[l, m,
         m'] = conj(H_lm) H_lm'`` (C order).
+    n_keep : int
+        The Gram matrix's first ``n_keep`` variables are solved as they are; the rest come
+        in the groups of :attr:`groups`, in order.
+    groups : tuple of (ndarray of int, ndarray of complex)
+        Each capped group (variables seen by the same ``|L|`` lines only, more than ``2
+        |L|`` of them): its lines (rows of the block) and their coefficients on the group's
+        variables, shape (``|L|``, nmesh, ``|V|``).
     """
 
     line_index: NDArray[np.int64]
@@ -144,15 +173,33 @@ class GramMap:
     rank: int
     lower: tuple[NDArray[np.int64], NDArray[np.int64]]
     matrix: object
+    n_keep: int = 0
+    groups: tuple[tuple[NDArray[np.int64], NDArray[np.complex128]], ...] = ()
+
+    @property
+    def size(self) -> int:
+        """Size of the matrices that are solved: :attr:`rank` less what the groups drop."""
+        return self.n_keep + sum(2 * lines.size for lines, _ in self.groups)
 
     @classmethod
-    def of(cls, block: LineBlock) -> "GramMap":
-        """The map of a real ``block``."""
+    def of(cls, block: LineBlock, *, compress: bool = True) -> "GramMap":
+        """The map of a real ``block``.
+
+        With ``compress``, the groups of variables whose rank their lines cap
+        (:func:`_compressible_groups`) are placed last and each case is solved in the span
+        of its lines' responses there (:meth:`weights`); without it every case is solved
+        at :attr:`rank` (the weights dropped by the groups are exact zeros).
+        """
         from scipy import sparse
 
         coef = block.coef
         nl, nm, _ = coef.shape
         cq = coef @ _range_basis(coef)                                     # (nl, nm, r)
+        keep, groups = _compressible_groups(np.any(cq != 0, axis=1))
+        if not compress:
+            keep, groups = np.arange(cq.shape[2]), []
+        order = np.concatenate([keep] + [v for v, _ in groups]).astype(np.int64)
+        cq = cq[:, :, order]
         r = cq.shape[2]
         seen = np.any(cq != 0, axis=1)                                     # (nl, r)
         keys, cols, vals = [], [], []
@@ -174,7 +221,12 @@ class GramMap:
         matrix = sparse.csr_matrix((np.concatenate(vals), (row, np.concatenate(cols))),
                                    shape=(uniq.size, 2 * n_h))
         matrix.eliminate_zeros()
-        return cls(block.line_index, block.conj, nm, r, (uniq // r, uniq % r), matrix)
+        stops = keep.size + np.cumsum([v.size for v, _ in groups]).astype(int)
+        starts = np.r_[keep.size, stops[:-1]].astype(int) if groups else []
+        packed = tuple((lines, cq[lines][:, :, a:b].copy())
+                       for (_, lines), a, b in zip(groups, starts, stops))
+        return cls(block.line_index, block.conj, nm, r, (uniq // r, uniq % r), matrix,
+                   int(keep.size), packed)
 
     def _cases(self, H: NDArray) -> NDArray:
         """The block's responses, one row per case (speed, output): (S nout, nl, nmesh)."""
@@ -184,7 +236,7 @@ class GramMap:
         return np.ascontiguousarray(np.moveaxis(Hb, -1, 1)).reshape(S * n_out, -1, self.n_mesh)
 
     def _gram(self, hb: NDArray) -> NDArray:
-        """Reduced Gram matrices (lower triangle) of the cases ``hb`` (nb, nl, nmesh)."""
+        """Gram matrices (lower triangle) of the cases ``hb`` (nb, nl, nmesh)."""
         h = (np.conj(hb)[:, :, :, None] * hb[:, :, None, :]).reshape(hb.shape[0], -1)
         feats = np.concatenate([h.real, h.imag], axis=1)
         entries = np.asarray(self.matrix @ feats.T)                        # (n_entries, nb)
@@ -192,23 +244,59 @@ class GramMap:
         G[:, self.lower[0], self.lower[1]] = entries.T
         return G
 
+    def _compressed(self, G: NDArray, hb: NDArray) -> NDArray:
+        """The Gram matrices ``G`` (lower triangle) in a per-case basis of :attr:`size`.
+
+        A group's variables ``V`` are seen by its lines ``L`` only, so a vector ``x`` on
+        ``V`` with ``b_l(V) . x = 0`` for every ``l`` in ``L`` (``b_l`` the line's response
+        coefficients) has ``G x = 0``: ``G`` lives in the span of ``Re b_l(V)``, ``Im
+        b_l(V)`` there.  An orthonormal basis ``Q`` of that span (``2 |L|`` columns of a QR,
+        a superset where the responses are dependent) replaces ``V``: ``Q^T G Q`` keeps every
+        non-zero eigenvalue of ``G``.
+        """
+        if not self.groups:
+            return G
+        nb, k, n = G.shape[0], self.n_keep, self.size
+        Q = np.zeros((nb, self.rank - k, n - k))
+        r0 = c0 = 0
+        for lines, c in self.groups:
+            b = np.einsum("clm,lmv->cvl", hb[:, lines], c)                  # (nb, |V|, |L|)
+            q = np.linalg.qr(np.concatenate([b.real, b.imag], axis=-1))[0]
+            Q[:, r0:r0 + q.shape[1], c0:c0 + q.shape[2]] = q
+            r0, c0 = r0 + q.shape[1], c0 + q.shape[2]
+        low = G[:, k:, k:]
+        gvv = low + np.swapaxes(np.tril(low, -1), -1, -2)                 # full symmetric
+        qt = np.swapaxes(Q, -1, -2)
+        gvk = qt @ G[:, k:, :k]
+        G[:, k:n, k:n] = qt @ gvv @ Q      # in place: the group rows are read above
+        G[:, k:n, :k] = gvk
+        return G[:, :n, :n]
+
     def gram_matrices(self, H: NDArray) -> NDArray:
-        """The reduced Gram matrices of every case, (S nout, rank, rank), lower triangle
-        only (for tests and benchmarks: :meth:`weights` never holds them all)."""
+        """The Gram matrices of every case, (S nout, rank, rank), lower triangle only (for
+        tests and benchmarks: :meth:`weights` never holds them all)."""
         return self._gram(self._cases(H))
 
-    def weights(self, H: NDArray) -> NDArray:
-        """Eigenvalue weights (S, nout, rank) of the block for ``H`` (S, nline, nmesh, nout).
+    def solved_matrices(self, H: NDArray) -> NDArray:
+        """The matrices that :meth:`weights` solves, (S nout, size, size), lower triangle."""
+        hb = self._cases(H)
+        return self._compressed(self._gram(hb), hb)
 
-        The cases (speed, output) go through in batches whose Gram matrices and products
-        stay within :data:`WORK_BYTES`; each case is solved alone.
+    def weights(self, H: NDArray) -> NDArray:
+        """Eigenvalue weights (S, nout, size) of the block for ``H`` (S, nline, nmesh, nout).
+
+        The weights that the groups drop are exact zeros.  The cases (speed, output) go
+        through in batches whose matrices and products stay within :data:`WORK_BYTES`;
+        each case is solved alone.
         """
         S, n_out = H.shape[0], H.shape[-1]
         cases = self._cases(H)
         r, n_h = self.rank, self.matrix.shape[1]
-        per_case = 8 * (r * r + self.matrix.shape[0] + 2 * n_h)
+        per_case = 8 * (r * r + 2 * self.size ** 2 + self.matrix.shape[0] + 2 * n_h)
         step = max(1, WORK_BYTES // per_case)
-        out = np.empty((S * n_out, r))
+        out = np.empty((S * n_out, self.size))
         for lo in range(0, S * n_out, step):
-            out[lo:lo + step] = np.linalg.eigvalsh(self._gram(cases[lo:lo + step]), UPLO="L")
-        return np.maximum(out, 0.0).reshape(S, n_out, r)
+            hb = cases[lo:lo + step]
+            out[lo:lo + step] = np.linalg.eigvalsh(self._compressed(self._gram(hb), hb),
+                                                   UPLO="L")
+        return np.maximum(out, 0.0).reshape(S, n_out, self.size)
