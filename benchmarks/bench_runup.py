@@ -1,7 +1,7 @@
 """Benchmark (issue 13): a 300-point production run-up, exact, against a sampling baseline.
 
 Run with ``python benchmarks/bench_runup.py`` (options: ``--repeats``, ``--points``,
-``--train FILE``, ``--baselines sampled dense floor``).
+``--train FILE``, ``--baselines sampled dense threads floor previous``, ``--baseline-rev``).
 
 Task: Table 1 pair (or the train of ``--train``, e.g. ``examples/two_stage.toml``, with every
 bearing and mesh force as well), class 7, production error model (defaults), driving speed
@@ -20,6 +20,13 @@ bearing and mesh force as well), class 7, production error model (defaults), dri
 * threading (``--baselines threads``): the same exact path with the BLAS left at its own
   thread count, once with no pool (``threads=1``: the BLAS alone runs in parallel) and once
   with the pool of one chunk per CPU as well (both at once: oversubscribed).
+* previous route (``--baselines previous``): the run-up of the library as it was at git
+  revision ``--baseline-rev`` (default ``32f5db0``: before the rank-capped groups of
+  :mod:`.blockweights` and the series nodes of ``E sqrt``), unpacked with ``git archive``
+  into a temporary folder and imported from there in a subprocess; the current route runs
+  in a subprocess of its own, the two alternating (``--rounds``), each timed as the fast
+  path (min of ``--repeats`` after a warm-up).  Reports the ratio of the minima and the
+  largest relative deviation of the mean and P95 between the two routes.
 * floor (``--baselines floor``): LAPACK's ``eigvalsh`` alone on the fast path's reduced Gram
   matrices (those of 4 speeds, solved over and over to as many as the run-up solves), one
   thread and one thread per CPU: no exact route that needs these eigenvalues can be faster.
@@ -34,6 +41,9 @@ import datetime as _dt
 import json
 import os
 import platform
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -135,13 +145,82 @@ def eig_floor(model, system, outputs, speeds: np.ndarray) -> dict:
     return out
 
 
+REPO = Path(__file__).resolve().parents[1]
+
+#: run in a subprocess: time the run-up of the package under ROOT (or the installed one)
+_CHILD = r"""
+import json, sys, time
+args = json.loads(sys.argv[1])
+if args["root"]:   # drop the editable finder of the installed package, import from root
+    sys.meta_path[:] = [f for f in sys.meta_path if "__editable__" not in type(f).__module__]
+    sys.path.insert(0, args["root"])
+import numpy as np
+import gearmj.analytic
+if args["root"]:
+    assert gearmj.analytic.__file__.startswith(args["root"]), gearmj.analytic.__file__
+from gearmj.analytic.description.files import load_train
+from gearmj.analytic.excitation.gearspeeds import train_gear_specs
+from gearmj.analytic.excitation.production import production_model
+from gearmj.analytic.lti.assembly import train_force_outputs, train_system
+from gearmj.analytic.population.runup import runup, speed_grid
+train = load_train(args["train"])
+system = train_system(train)
+outputs = train_force_outputs(train, system)
+model = production_model(train_gear_specs(train), 7)
+speeds = speed_grid(300.0, 6000.0, args["points"])
+runup(model, system, speeds[:8], outputs=outputs)
+times = []
+for _ in range(args["repeats"]):
+    t0 = time.perf_counter()
+    res = runup(model, system, speeds, outputs=outputs)
+    times.append(time.perf_counter() - t0)
+json.dump({"times": times, "mean": res.mean_rms.tolist(), "p95": res.p95_rms.tolist(),
+           "module": gearmj.analytic.__file__}, sys.stdout)
+"""
+
+
+def _child(root: str, train: str, points: int, repeats: int) -> dict:
+    arg = json.dumps({"root": root, "train": str(Path(train).resolve()), "points": points,
+                      "repeats": repeats})
+    run = subprocess.run([sys.executable, "-c", _CHILD, arg], capture_output=True, text=True,
+                         check=True, cwd=tempfile.gettempdir())
+    return json.loads(run.stdout)
+
+
+def previous_route(rev: str, train: str, points: int, repeats: int, rounds: int) -> dict:
+    """Same-run times of the run-up at git revision ``rev`` and of the current tree, each in
+    its own subprocess, alternating ``rounds`` times; min over all their repeats."""
+    with tempfile.TemporaryDirectory() as tmp:
+        archive = subprocess.run(["git", "-C", str(REPO), "archive", rev, "gearmj", "analytic"],
+                                 capture_output=True, check=True).stdout
+        subprocess.run(["tar", "-x", "-C", tmp], input=archive, check=True)
+        Path(tmp, "analytic").rename(Path(tmp, "gearmj", "analytic"))
+        cur, old = [], []
+        for _ in range(rounds):
+            cur.append(_child("", train, points, repeats))
+            old.append(_child(tmp, train, points, repeats))
+    t_cur = min(t for c in cur for t in c["times"])
+    t_old = min(t for c in old for t in c["times"])
+    dev = {k: float(np.max(np.abs(np.array(cur[0][k]) / np.array(old[0][k]) - 1)))
+           for k in ("mean", "p95")}
+    return {"rev": rev, "current_s": [t for c in cur for t in c["times"]],
+            "previous_s": [t for c in old for t in c["times"]], "current_min_s": t_cur,
+            "previous_min_s": t_old, "speed_up": t_old / t_cur, "max_rel_dev": dev,
+            "previous_module": old[0]["module"]}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--points", type=int, default=300)
     ap.add_argument("--train", default=None, help="train description (default: the pair)")
-    ap.add_argument("--baselines", nargs="+", choices=("sampled", "dense", "threads", "floor"),
+    ap.add_argument("--baselines", nargs="+",
+                    choices=("sampled", "dense", "threads", "floor", "previous"),
                     default=["sampled"], help="same-run baselines (default: sampled)")
+    ap.add_argument("--baseline-rev", default="32f5db0",
+                    help="git revision of the previous route (default: 32f5db0)")
+    ap.add_argument("--rounds", type=int, default=2,
+                    help="alternating subprocess pairs of the previous route (default: 2)")
     args = ap.parse_args()
     outputs = None
     if args.train is None:
@@ -199,6 +278,18 @@ def main() -> None:
         floor = eig_floor(model, system, outputs, speeds)
         out["floor_s"] = floor
         rows += [(k, v, "") for k, v in floor.items()]
+    if "previous" in args.baselines:
+        if args.train is None:
+            raise SystemExit("--baselines previous needs --train (the subprocesses load a train)")
+        prev = previous_route(args.baseline_rev, args.train, speeds.size, args.repeats,
+                              args.rounds)
+        out["previous"] = prev
+        rows += [(f"current route, subprocess (min of {len(prev['current_s'])})",
+                  prev["current_min_s"], "same run, alternating with the next row"),
+                 (f"route at {prev['rev']}, subprocess (min of {len(prev['previous_s'])})",
+                  prev["previous_min_s"],
+                  f"{prev['speed_up']:.2f}x the current; mean {prev['max_rel_dev']['mean']:.1e}, "
+                  f"P95 {prev['max_rel_dev']['p95']:.1e} (relative)")]
     path = RESULTS if args.train is None else RESULTS_TRAIN
     path.parent.mkdir(exist_ok=True)
     path.write_text(json.dumps(out, indent=2) + "\n")

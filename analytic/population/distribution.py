@@ -219,8 +219,9 @@ class PopulationStats:
 def _chunk_stats(lam: NDArray, nu: NDArray, percentiles: tuple[float, ...]) -> tuple:
     """Active mask, ``E ms``, ``E sqrt(ms)`` and mean-square quantiles of a block of speeds.
 
-    The cases (speed, output) go through :mod:`.gchisq` in batches whose node arrays (81
-    nodes of ``E sqrt`` by ``W`` weights) stay near :data:`.blockweights.WORK_BYTES`.
+    The cases (speed, output) go through :mod:`.gchisq` in batches whose node arrays stay
+    near :data:`.blockweights.WORK_BYTES` (81 real nodes of ``E sqrt`` by ``W`` weights, a
+    quarter of it: they stay in cache; 24 complex contour nodes per level for the quantiles).
     """
     shape = lam.shape[:-1]
     flat = lam.reshape(-1, lam.shape[-1])
@@ -232,10 +233,12 @@ def _chunk_stats(lam: NDArray, nu: NDArray, percentiles: tuple[float, ...]) -> t
     q = np.zeros(ms.shape + (len(percentiles),))
     step = max(8, blockweights.WORK_BYTES // (4 * 81 * 8 * max(nu.size, 1)))
     for lo in range(0, flat.shape[0], step):
+        m_sqrt[lo:lo + step] = gchisq.mean_sqrt(safe[lo:lo + step], nu)
+    # the quantiles in larger batches: a Talbot contour of 24 complex nodes per case and level
+    step = max(8, blockweights.WORK_BYTES // (16 * 24 * max(nu.size, 1) * max(len(percentiles), 1)))
+    for lo in range(0, flat.shape[0], step) if percentiles else ():
         part = safe[lo:lo + step]
-        m_sqrt[lo:lo + step] = gchisq.mean_sqrt(part, nu)
-        if percentiles:
-            q[lo:lo + step] = gchisq.quantile(part[:, None, :], nu, np.array(percentiles) / 100.0)
+        q[lo:lo + step] = gchisq.quantile(part[:, None, :], nu, np.array(percentiles) / 100.0)
     return (active.reshape(shape), ms.reshape(shape), m_sqrt.reshape(shape),
             q.reshape(shape + (len(percentiles),)))
 

@@ -57,6 +57,8 @@ _SIGMA = _TH + (_TH * _COT - 1.0) * _COT
 _NU_TALBOT = 24.0   # effective dof up to which the Talbot contour is used
 _P_TOL = 1e-12   # quantiles: stop when |F(x) - p| is below this
 _MAX_STEPS = 60  # Newton / bisection steps per contour
+_SMALL_T_RHO = 1e-3   # E sqrt: nodes with every 2 lam t below this use the series of log L
+_SMALL_T_TERMS = 5    # its terms: the rest is below 1.7e-16 of the first
 
 
 def _check(lam: ArrayLike, nu: ArrayLike) -> tuple[NDArray, NDArray]:
@@ -243,7 +245,12 @@ def mean_sqrt(lam: ArrayLike, nu: ArrayLike, *, h: float = 0.75, span: float = 3
     h : float
         Step in ``log t``.  The integrand is analytic for ``|Im log t| < pi / 2`` at least,
         so the error decays like ``exp(-pi^2 / h)``; on the Table 1 run-up weights ``h =
-        0.75`` is within 4e-8 (relative) of ``h = 0.25`` (0.5: 4e-9).
+        0.75`` is within 4e-8 (relative) of ``h = 0.25`` (0.5: 4e-9), on the two-stage
+        reducer's within 1.0e-8 (0.5: 1.9e-12).  The left nodes, where every ``2 lam t``
+        is below 1e-3, take ``log L`` from its power series (:func:`_log_laplace_small`),
+        which keeps its relative accuracy there; a product of factors ``1 + 2 lam t``
+        rounded near 1 would not (it put 7 % errors on the leftmost nodes, 1e-8 of the
+        result on the reducer).
     span : float
         Half-range of ``log t`` (``Q`` scaled to mean 1); the rule's terms beyond it are
         summed in closed form from the small- and large-``t`` limits.
@@ -253,17 +260,39 @@ def mean_sqrt(lam: ArrayLike, nu: ArrayLike, *, h: float = 0.75, span: float = 3
     t = np.exp(y)
     n_use = _nodes_below_underflow(lam_n, nu, t)
     one_minus = np.ones(lam_n.shape[:-1] + t.shape)      # 1 - L(t) on every node
-    # the direct products on these real nodes: the series would change the far left nodes
-    logl = log_laplace_direct(lam_n, nu, np.broadcast_to(t[:n_use], lam_n.shape[:-1] + (n_use,)))
-    one_minus[..., :n_use] = -np.expm1(logl)
+    # the left nodes, where every 2 lam t <= _SMALL_T_RHO, by the power series of log L
+    top = float(np.max(lam_n)) if lam_n.size else 0.0
+    n_small = min(n_use, int(np.searchsorted(t, _SMALL_T_RHO / (2.0 * top), side="right"))
+                  if top > 0 else n_use)
+    one_minus[..., :n_small] = -np.expm1(_log_laplace_small(lam_n, nu, t[:n_small]))
+    # the direct products on the rest
+    logl = log_laplace_direct(lam_n, nu, np.broadcast_to(t[n_small:n_use],
+                                                         lam_n.shape[:-1] + (n_use - n_small,)))
+    one_minus[..., n_small:n_use] = -np.expm1(logl)
     body = h * np.sum(one_minus * np.exp(-0.5 * y), axis=-1)
     # the infinite trapezoid sum beyond the ends, from the limits 1 - L(t) ~ t (mean 1)
     # below and ~ 1 - L(t_end) above: two geometric series
     q = np.exp(-0.5 * h)
     geo = h * q / (1.0 - q)
-    last = 1.0 - np.exp(logl[..., -1].real) if n_use == t.size else one_minus[..., -1]
+    last = one_minus[..., -1]
     tails = geo * (np.exp(0.5 * y[0]) + np.exp(-0.5 * y[-1]) * last)
     return (body + tails) / (2.0 * np.sqrt(np.pi)) * np.sqrt(mu)
+
+
+def _log_laplace_small(lam: NDArray, nu: NDArray, t: NDArray) -> NDArray:
+    """``log L(t)`` at real nodes ``t`` (n,) where every ``x = 2 lam t <= _SMALL_T_RHO``.
+
+    ``log L = -1/2 sum nu log(1 + x)`` is summed as ``-1/2 sum_p (-1)^(p+1) (2 t)^p M_p / p``
+    with ``M_p = sum nu lam^p``, ``p <= _SMALL_T_TERMS``.  The terms left out are at most
+    ``rho^P / ((P + 1) (1 - rho))`` of the first (``rho = 1e-3``, ``P = 5``: 1.7e-16), so the
+    value keeps its relative accuracy where ``log L`` is tiny (``t`` far below ``1 / lam``),
+    as a product of factors ``1 + x`` rounded to ``1 + eps`` would not.
+    """
+    p = np.arange(1, _SMALL_T_TERMS + 1)
+    M = (lam[..., None] ** p) .swapaxes(-1, -2) @ nu                      # (..., P)
+    coef = M * ((-1.0) ** (p + 1) / p)
+    x = (2.0 * t)[:, None] ** p[None, :]                                   # (n, P)
+    return -0.5 * coef @ x.T
 
 
 def _nodes_below_underflow(lam: NDArray, nu: NDArray, t: NDArray) -> int:

@@ -49,7 +49,8 @@ def log_laplace_direct(lam: NDArray, nu: NDArray, s: NDArray) -> NDArray:
     k = int(np.count_nonzero(nu == 2))
     # far into the left tail (a contour designed for a tiny x) a factor can exceed 1e37,
     # and a product of eight could overflow: take one logarithm per factor there
-    huge = z.size > 0 and float(np.max(np.abs(z))) > 1e37
+    # (tested on the bound 1 + 2 max(lam) max|s| >= max|z|, which costs no pass over z)
+    huge = z.size > 0 and 1.0 + 2.0 * float(np.max(lam)) * float(np.max(np.abs(s))) > 1e37
     if huge or not (np.all(nu[:k] == 2) and np.all(nu[k:] == 1)):
         return -0.5 * np.einsum("...nw,w->...n", np.log(z), nu)
     out = 0.0
