@@ -21,13 +21,27 @@ reductions apply to it:
   variables only, so this costs a few thousand operations per output and speed instead of
   the dense product ``R^T R`` (20 million on the reducer), and the ``(speeds, outputs,
   lines, variables)`` array of the dense route (280 MB for 32 speeds) is never formed.
+* **Groups capped by their lines.**  Variables that exactly the same ``|L|`` lines see, and
+  no other line, give the real response matrix columns that are non-zero in those lines'
+  ``2 |L|`` rows only: at every speed and output the group contributes rank ``2 |L|`` at
+  most.  Where a group has more variables than that, each case is solved in an
+  orthonormal basis of the span of its lines' responses on the group (a QR of ``2 |L|``
+  columns), which holds every non-zero eigenvalue; the rest are exact zeros.  On the
+  reducer five lines see four variables of their own each: 176 to 166 (``eigvalsh`` of
+  166 costs 0.92x that of 176 at this size, where it grows nearly as ``n^2``).
 * **Memory by size.**  The Gram matrices are formed and solved a batch of cases at a time,
   the batch sized to :data:`WORK_BYTES`, so the memory does not depend on the number of
   speeds or outputs.
 
 The eigenvalues are LAPACK's of the same matrix in another orthonormal basis: equal to the
 dense route's to round-off (``~1e-16`` of the largest weight, which the test of this module
-checks case by case).
+checks case by case).  They are the floor of the run-up's time: 4800 of them (300 speeds,
+16 outputs) are 0.7 of the reducer's run-up (``benchmarks/bench_runup.py --baselines
+floor``).  A route with the top ``k`` eigenvalues exact and the rest bounded does not meet
+the quantiles' 1e-9: the reducer's weights decay slowly, and past the 40th the rest of the
+form has an SD up to 1.8e-2 of its mean (median 6.7e-3), past the 120th still up to 1.8e-3
+(median 2.4e-4).  Replacing that rest by its mean moves a percentile by the order of its
+relative variance, up to ~3e-6 at ``k = 120``, and a rigorous bracket is wider still.
 """
 
 from __future__ import annotations
