@@ -25,8 +25,9 @@ bearing and mesh force as well), class 7, production error model (defaults), dri
   :mod:`.blockweights` and the series nodes of ``E sqrt``), unpacked with ``git archive``
   into a temporary folder and imported from there in a subprocess; the current route runs
   in a subprocess of its own, the two alternating (``--rounds``), each timed as the fast
-  path (min of ``--repeats`` after a warm-up).  Reports the ratio of the minima and the
-  largest relative deviation of the mean and P95 between the two routes.
+  path (min of ``--repeats`` after a warm-up).  Reports the ratio of the minima, wall and
+  CPU time of the process (less sensitive to a shared machine's load), and the largest
+  relative deviation of the mean and P95 between the two routes.
 * floor (``--baselines floor``): LAPACK's ``eigvalsh`` alone on the fast path's reduced Gram
   matrices (those of 4 speeds, solved over and over to as many as the run-up solves), one
   thread and one thread per CPU: no exact route that needs these eigenvalues can be faster.
@@ -169,13 +170,14 @@ outputs = train_force_outputs(train, system)
 model = production_model(train_gear_specs(train), 7)
 speeds = speed_grid(300.0, 6000.0, args["points"])
 runup(model, system, speeds[:8], outputs=outputs)
-times = []
+times, cpu = [], []
 for _ in range(args["repeats"]):
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     res = runup(model, system, speeds, outputs=outputs)
     times.append(time.perf_counter() - t0)
-json.dump({"times": times, "mean": res.mean_rms.tolist(), "p95": res.p95_rms.tolist(),
-           "module": gearmj.analytic.__file__}, sys.stdout)
+    cpu.append(time.process_time() - c0)
+json.dump({"times": times, "cpu": cpu, "mean": res.mean_rms.tolist(),
+           "p95": res.p95_rms.tolist(), "module": gearmj.analytic.__file__}, sys.stdout)
 """
 
 
@@ -203,10 +205,13 @@ def previous_route(rev: str, train: str, points: int, repeats: int, rounds: int)
     t_old = min(t for c in old for t in c["times"])
     dev = {k: float(np.max(np.abs(np.array(cur[0][k]) / np.array(old[0][k]) - 1)))
            for k in ("mean", "p95")}
+    c_cur = min(t for c in cur for t in c["cpu"])
+    c_old = min(t for c in old for t in c["cpu"])
     return {"rev": rev, "current_s": [t for c in cur for t in c["times"]],
             "previous_s": [t for c in old for t in c["times"]], "current_min_s": t_cur,
             "previous_min_s": t_old, "speed_up": t_old / t_cur, "max_rel_dev": dev,
-            "previous_module": old[0]["module"]}
+            "current_cpu_min_s": c_cur, "previous_cpu_min_s": c_old,
+            "cpu_ratio": c_old / c_cur, "previous_module": old[0]["module"]}
 
 
 def main() -> None:
@@ -288,8 +293,10 @@ def main() -> None:
                   prev["current_min_s"], "same run, alternating with the next row"),
                  (f"route at {prev['rev']}, subprocess (min of {len(prev['previous_s'])})",
                   prev["previous_min_s"],
-                  f"{prev['speed_up']:.2f}x the current; mean {prev['max_rel_dev']['mean']:.1e}, "
-                  f"P95 {prev['max_rel_dev']['p95']:.1e} (relative)")]
+                  f"{prev['speed_up']:.2f}x the current (CPU time {prev['previous_cpu_min_s']:.2f} "
+                  f"s vs {prev['current_cpu_min_s']:.2f} s: {prev['cpu_ratio']:.2f}x); mean "
+                  f"{prev['max_rel_dev']['mean']:.1e}, P95 {prev['max_rel_dev']['p95']:.1e} "
+                  "(relative)")]
     path = RESULTS if args.train is None else RESULTS_TRAIN
     path.parent.mkdir(exist_ok=True)
     path.write_text(json.dumps(out, indent=2) + "\n")
