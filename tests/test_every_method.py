@@ -165,8 +165,6 @@ def _named(analysis: str, data: dict) -> set[str]:
 #: path of their own that reports the DOFs only.
 KNOWN_GAPS = {
     ("pair", "sweep"): "the packaged pair's sweep lists no forces",
-    ("pair", "quality"): "the packaged pair's quality classes list no forces",
-    ("pair", "confirm"): "the packaged pair's quality --confirm lists no forces",
     ("pair", "loaded_mc"): "the packaged pair's loaded MC lists no forces and no LPTV z",
     ("pair", "backlash_mc"): "the packaged pair's backlash MC lists no forces and no LPTV z",
 }

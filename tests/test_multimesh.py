@@ -14,7 +14,9 @@ from gearmj.analytic.lti.meansquare import mean_square, mean_square_by_mesh, res
 from gearmj.analytic.lti.outputs import (OutputMap, combine, dof_outputs, mesh_force_outputs,
                                      output_frequency_response, output_mean_square)
 from gearmj.analytic.description.params import GearParams
-from gearmj.analytic.quality.stationary import ClassMapping, Mapping, quality_table
+from gearmj.analytic.lti.outputs import mesh_force_outputs
+from gearmj.analytic.quality.permesh import pair_drivers, quality_table
+from gearmj.analytic.quality.stationary import ClassMapping, Mapping
 from gearmj.analytic.excitation.spectra import band_limited_white, from_callable, from_table
 from gearmj.analytic.lti.system import LinearSystem
 from gearmj.analytic.description.files import load_train
@@ -64,8 +66,9 @@ def test_one_mesh_code_refuses_several_meshes(system):
         frequency_response(system, [1.0])
     with pytest.raises(InputError, match="name the mesh"):
         pole_residue_of(system)
-    with pytest.raises(InputError, match="quality table supports one mesh"):
-        quality_table(system, GearParams(), mapping=ClassMapping(Mapping.FRACTION))
+    with pytest.raises(InputError, match="drivers of meshes"):
+        quality_table(system, mesh_force_outputs(system), pair_drivers(GearParams()),
+                      mapping=ClassMapping(Mapping.FRACTION))
     with pytest.raises(InputError, match="2 meshes"):
         mean_square(system, [band_limited_white(0, 200, sd_m=1e-6)] * 3)
     with pytest.raises(InputError, match="index from 0 to 1"):

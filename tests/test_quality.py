@@ -10,10 +10,17 @@ import pytest
 from gearmj.analytic.errors import InputError
 from gearmj.analytic.excitation.iso1328 import Tolerance
 from gearmj.analytic.lti.meansquare import mean_square
-from gearmj.analytic.quality.stationary import (ClassMapping, Mapping, equivalent_class, quality_table,
-                              required_class)
+from gearmj.analytic.lti.outputs import output_mean_square, pair_force_outputs
+from gearmj.analytic.quality.permesh import equivalent_class, pair_drivers, quality_table
+from gearmj.analytic.quality.stationary import ClassMapping, Mapping, required_class
 from gearmj.analytic.excitation.spectra import band_limited_white, from_table
 from gearmj.cli.main import main
+
+
+def _table(system, params, **kw):
+    """The packaged pair's class table (every DOF and force)."""
+    return quality_table(system, pair_force_outputs(params, system), pair_drivers(params),
+                         **kw).table
 
 
 def test_iso_step_and_paper_mappings(table1):
@@ -35,7 +42,7 @@ def test_fraction_mapping_uses_iso_tolerance(table1):
 
 
 def test_forward_matches_analytic_for_same_sd(mj_system, table1):
-    table = quality_table(mj_system, table1, mapping=ClassMapping(), band_hz=(0.0, 200.0))
+    table = _table(mj_system, table1, mapping=ClassMapping(), band_hz=(0.0, 200.0))
     assert [r.quality_class for r in table.rows] == list(range(1, 12))
     for r in table.rows:
         ref = mean_square(mj_system, band_limited_white(0, 200, sd_m=r.error_sd_m))
@@ -45,9 +52,20 @@ def test_forward_matches_analytic_for_same_sd(mj_system, table1):
     assert all(a < b for a, b in zip(y1, y1[1:]))
 
 
+def test_forward_gives_every_force_of_the_pair(mj_system, table1):
+    """Bearing and mesh forces of every class equal the output mean square at its SD."""
+    forces = pair_force_outputs(table1, mj_system)
+    table = _table(mj_system, table1, mapping=ClassMapping())
+    for r in table.rows:
+        ref = output_mean_square(mj_system, forces, band_limited_white(0, 200, sd_m=r.error_sd_m))
+        assert set(ref.names) == {"F_bearing_1", "F_bearing_2", "F_mesh"}
+        for name, v in zip(ref.names, ref.rms):
+            assert r.rms[name] == pytest.approx(float(v), rel=1e-12), (r.quality_class, name)
+
+
 @pytest.mark.parametrize("limit", [1.5e-6, 0.2e-6, 1.0e-6, 3.4e-6])
 def test_inverse_gives_loosest_class_meeting_limit(mj_system, table1, limit):
-    table = quality_table(mj_system, table1, mapping=ClassMapping())
+    table = _table(mj_system, table1, mapping=ClassMapping())
     ans = required_class(table, dof="y1", limit=limit)
     assert ans.rms_at_required <= limit
     nxt = [r for r in table.rows if r.quality_class == ans.required_class + 1]
@@ -58,14 +76,14 @@ def test_inverse_gives_loosest_class_meeting_limit(mj_system, table1, limit):
 def test_inverse_boundary_is_inclusive(mj_system, table1):
     """A limit equal to a class's RMS admits that class; a hair below it admits only the
     next finer class (the RMS is linear in the error SD, so the classes are exact)."""
-    table = quality_table(mj_system, table1, mapping=ClassMapping())
+    table = _table(mj_system, table1, mapping=ClassMapping())
     at7 = next(r for r in table.rows if r.quality_class == 7).rms["y1"]
     assert required_class(table, dof="y1", limit=at7).required_class == 7
     assert required_class(table, dof="y1", limit=at7 * (1 - 1e-9)).required_class == 6
 
 
 def test_inverse_none_when_unreachable(mj_system, table1):
-    ans = required_class(quality_table(mj_system, table1, mapping=ClassMapping()),
+    ans = required_class(_table(mj_system, table1, mapping=ClassMapping()),
                          dof="y1", limit=1e-12)
     assert ans.required_class is None
 
@@ -73,7 +91,7 @@ def test_inverse_none_when_unreachable(mj_system, table1):
 def test_measured_psd_equivalent_class(table1):
     # flat one-sided 2e-15 m^2/Hz over 0-200 Hz: variance 4e-13 m^2, SD 0.632 um
     spec = from_table([0.0, 200.0], [2e-15, 2e-15])
-    sd, cls = equivalent_class(spec, ClassMapping(), table1)
+    sd, cls = equivalent_class(spec, ClassMapping(), pair_drivers(table1))
     assert sd == pytest.approx(math.sqrt(4e-13), rel=1e-12)
     # iso-step SDs: class 5 = 0.5 um < 0.632 um <= class 6 = 0.707 um
     assert cls == 6

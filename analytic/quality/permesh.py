@@ -1,18 +1,21 @@
-"""ISO 1328 quality class against vibration for a gear train: the class applies to every mesh.
+"""ISO 1328 quality class against vibration of any model: the class applies to every mesh.
 
-A class gives every mesh of the train a band-limited white error whose SD follows from the
-class mapping (:class:`gearmj.analytic.quality.stationary.ClassMapping`), independent from mesh to mesh.
+A class gives every mesh of the model (the packaged pair's one mesh, or every mesh of a train)
+a band-limited white error whose SD follows from the class mapping
+(:class:`gearmj.analytic.quality.stationary.ClassMapping`), independent from mesh to mesh.
 The response is linear in each mesh's error, so every mean square is
 
     E[y^2](class) = sum_m sd_m(class)^2 * E[y^2 | mesh m alone, sd 1 m],
 
 one closed-form evaluation per mesh answers every class, and the loosest class that meets a
-limit is exact, as for the pair (:mod:`gearmj.analytic.quality.stationary`).
+limit is exact (:func:`gearmj.analytic.quality.stationary.required_class`).  Where every
+mesh has the same SD the RMS is ``sd * sqrt(sum_m E[y^2 | mesh m, sd 1 m])``.
 
 Which mappings are honest for a train:
 
 * ``iso-step`` and ``paper`` need no geometry: every mesh gets the same SD;
-* ``fraction`` needs the driving gear of each mesh: its teeth and its module.  A gear given
+* ``fraction`` needs the driving gear of each mesh: its teeth and its module (the pair's
+  ``N1`` and ``module``; a train's gear).  A gear given
   by ``module_m``, ``pressure_angle_deg`` and ``teeth`` has both; a gear given by
   ``base_radius_m`` has no module (turning a base radius into a module needs a pressure
   angle the file does not give), so the mapping is refused for it with a one-line message.
@@ -30,7 +33,6 @@ import math
 import numpy as np
 
 from gearmj.analytic.errors import InputError
-from gearmj.analytic.excitation.iso1328 import reference_diameter_m, tolerance_m
 from gearmj.analytic.lti.meansquare import mean_square_by_mesh
 from gearmj.analytic.lti.outputs import OutputMap, output_mean_square
 from gearmj.analytic.description.params import GearParams
@@ -39,13 +41,32 @@ from gearmj.analytic.excitation.spectra import ErrorSpectrum, PsdReading, band_l
 from gearmj.analytic.lti.system import LinearSystem
 from gearmj.analytic.description.schema import Train
 
-__all__ = ["TrainQualityResult", "train_quality_table", "mesh_class_sd_m",
-           "train_equivalent_class"]
+__all__ = ["Driver", "MeshQualityResult", "quality_table", "drivers_of", "pair_drivers",
+           "mesh_class_sd_m", "equivalent_class"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Driver:
+    """The driving gear of one mesh, as the ``fraction`` mapping needs it.
+
+    Attributes
+    ----------
+    mesh : str
+        The mesh's name.
+    teeth : int or None
+        The driving gear's teeth (``None`` where the description does not give them).
+    module_m : float or None
+        Its normal module [m] (``None`` where not given).
+    """
+
+    mesh: str
+    teeth: int | None
+    module_m: float | None
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class TrainQualityResult:
-    """Vibration of every DOF and force of a train against quality class.
+class MeshQualityResult:
+    """Vibration of every DOF and force of a model against quality class.
 
     Attributes
     ----------
@@ -68,66 +89,72 @@ class TrainQualityResult:
         for row, sds in zip(self.table.rows, self.error_sd_by_mesh):
             if row.quality_class == quality_class:
                 return sds
-        self.table.row(quality_class)  # raises with the pair's message
+        self.table.row(quality_class)  # raises: the class is not defined
         raise AssertionError("unreachable")
 
 
-def _check_train(train: Train, mapping: ClassMapping) -> None:
+def pair_drivers(params: GearParams, mesh_names: tuple[str, ...] = ("mesh",)) -> tuple[Driver, ...]:
+    """The packaged pair's one driver: gear 1 (``N1`` teeth, ``module``)."""
+    return tuple(Driver(m, int(params.N1), float(params.module)) for m in mesh_names)
+
+
+def drivers_of(train: Train, mapping: ClassMapping) -> tuple[Driver, ...]:
+    """The driving gear of every mesh of ``train``, checked for ``mapping``.
+
+    Raises
+    ------
+    InputError
+        For a mesh that carries its own error (a class sets every mesh's error), or
+        ``fraction`` with a driver that has no teeth or module.
+    """
     for mesh in train.meshes:
         if mesh.has_error:
             raise InputError(f"{train.source}: [mesh.{mesh.name[5:]}] has its own error; a "
                              "quality class sets every mesh's error: remove error_sd_m / "
                              "error_psd_file for quality")
-    if mapping.kind is not Mapping.FRACTION:
-        return
+    out = []
     for mesh in train.meshes:
         g = train.gear(mesh.gears[0])
-        if g.teeth is None or g.module_m is None:
+        if mapping.kind is Mapping.FRACTION and (g.teeth is None or g.module_m is None):
             missing = " and ".join(k for k, v in (("teeth", g.teeth), ("module_m", g.module_m))
                                    if v is None)
             raise InputError(f"{train.source}: [mesh.{mesh.name[5:]}] driver {g.name!r} has no "
                              f"{missing}: --mapping fraction needs the driving gear's teeth "
                              "and module (give module_m, pressure_angle_deg and teeth), or "
                              "use --mapping iso-step")
+        out.append(Driver(mesh.name, None if g.teeth is None else int(g.teeth), g.module_m))
+    return tuple(out)
 
 
-def mesh_class_sd_m(train: Train, mapping: ClassMapping, quality_class: int) -> tuple[float, ...]:
-    """Error SD [m] of each mesh of ``train`` at ``quality_class``.
+def mesh_class_sd_m(drivers: tuple[Driver, ...], mapping: ClassMapping,
+                    quality_class: int) -> tuple[float, ...]:
+    """Error SD [m] of each mesh at ``quality_class``.
 
     Raises
     ------
     InputError
-        For a class the mapping does not define, or ``fraction`` without the driving gear's
-        teeth and module.
+        For a class the mapping does not define, or ``fraction`` without a driver's teeth
+        and module.
     """
-    _check_train(train, mapping)
-    if mapping.kind is not Mapping.FRACTION:
-        # iso-step and paper use no geometry: the same SD on every mesh
-        sd = mapping.sd_m(quality_class, GearParams())
-        return (sd,) * len(train.meshes)
-    out = []
-    for mesh in train.meshes:
-        g = train.gear(mesh.gears[0])
-        assert g.teeth is not None and g.module_m is not None
-        d = reference_diameter_m(int(g.teeth), g.module_m)
-        out.append(tolerance_m(mapping.tolerance, quality_class, reference_diameter_m=d,
-                               module_m=g.module_m) / mapping.k)
-    return tuple(out)
+    return tuple(mapping.sd_for_driver(quality_class, teeth=d.teeth, module_m=d.module_m)
+                 for d in drivers)
 
 
-def train_quality_table(system: LinearSystem, train: Train, forces: OutputMap, *,
-                        mapping: ClassMapping, band_hz: tuple[float, float] = (0.0, 200.0),
-                        reading: PsdReading = PsdReading.TWO_SIDED) -> TrainQualityResult:
-    """RMS of every DOF and force of ``train`` for every class of ``mapping``.
+def quality_table(system: LinearSystem, forces: OutputMap, drivers: tuple[Driver, ...], *,
+                  mapping: ClassMapping, band_hz: tuple[float, float] = (0.0, 200.0),
+                  reading: PsdReading = PsdReading.TWO_SIDED) -> MeshQualityResult:
+    """RMS of every DOF and force of a model for every class of ``mapping``.
 
     Parameters
     ----------
     system : LinearSystem
-        The train's model (MuJoCo extraction or :func:`train_system`).
-    train : Train
-        Its description (the meshes' driving gears, for ``fraction``).
+        The model (MuJoCo extraction, Eq. 11 or :func:`train_system`).
     forces : OutputMap
-        Force outputs (:func:`gearmj.analytic.lti.assembly.train_force_outputs`).
+        Force outputs (:func:`gearmj.analytic.lti.outputs.pair_force_outputs`,
+        :func:`gearmj.analytic.lti.assembly.train_force_outputs`).
+    drivers : tuple of Driver
+        The driving gear of every mesh, in ``system.mesh_names`` order
+        (:func:`pair_drivers`, :func:`drivers_of`).
     mapping : ClassMapping
         Class-to-SD assumption, applied to every mesh.
     band_hz : tuple of float
@@ -138,33 +165,38 @@ def train_quality_table(system: LinearSystem, train: Train, forces: OutputMap, *
     Raises
     ------
     InputError
-        See :func:`mesh_class_sd_m`; also for a mesh that carries its own error.
+        See :func:`mesh_class_sd_m`, or drivers that do not match the meshes.
     """
-    _check_train(train, mapping)
+    if tuple(d.mesh for d in drivers) != tuple(system.mesh_names):
+        raise InputError(f"quality table: drivers of meshes {[d.mesh for d in drivers]} for a "
+                         f"model with meshes {list(system.mesh_names)}")
     unit = band_limited_white(band_hz[0], band_hz[1], sd_m=1.0, reading=reading)
     dof_parts = np.array([p.mean_square for p in mean_square_by_mesh(system, unit)])
     force_parts = output_mean_square(system, forces, unit).by_mesh
     names = (*system.dofs, *forces.names)
     per_mesh = np.hstack([dof_parts, force_parts])        # (nmesh, nout), SD 1 m each
+    per_m = np.sqrt(per_mesh.sum(axis=0))                  # RMS per metre of a shared SD
     rows, sds = [], []
     for c in mapping.classes():
-        sd = np.array(mesh_class_sd_m(train, mapping, c))
-        ms = (sd ** 2) @ per_mesh
-        shared = float(sd[0]) if np.all(sd == sd[0]) else math.nan
-        rows.append(QualityRow(c, shared, dict(zip(names, map(float, np.sqrt(ms))))))
+        sd = np.array(mesh_class_sd_m(drivers, mapping, c))
+        if np.all(sd == sd[0]):
+            shared, rms = float(sd[0]), float(sd[0]) * per_m
+        else:
+            shared, rms = math.nan, np.sqrt((sd ** 2) @ per_mesh)
+        rows.append(QualityRow(c, shared, dict(zip(names, map(float, rms)))))
         sds.append(dict(zip(system.mesh_names, map(float, sd))))
-    per_m = dict(zip(names, map(float, np.sqrt(per_mesh.sum(axis=0)))))
-    table = QualityResult(tuple(rows), mapping, (float(band_hz[0]), float(band_hz[1])), per_m)
-    return TrainQualityResult(table, system.mesh_names, tuple(sds))
+    table = QualityResult(tuple(rows), mapping, (float(band_hz[0]), float(band_hz[1])),
+                          dict(zip(names, map(float, per_m))))
+    return MeshQualityResult(table, system.mesh_names, tuple(sds))
 
 
-def train_equivalent_class(spectrum: ErrorSpectrum, mapping: ClassMapping,
-                           train: Train) -> tuple[float, int | None]:
+def equivalent_class(spectrum: ErrorSpectrum, mapping: ClassMapping,
+                     drivers: tuple[Driver, ...]) -> tuple[float, int | None]:
     """SD of a measured error spectrum [m] and the finest class it meets on every mesh.
 
     The class is the smallest whose mapped SD is >= the measured SD for every mesh (None
     when even the coarsest class is exceeded on some mesh).
     """
     sd = math.sqrt(spectrum.variance_m2)
-    meets = [c for c in mapping.classes() if min(mesh_class_sd_m(train, mapping, c)) >= sd]
+    meets = [c for c in mapping.classes() if min(mesh_class_sd_m(drivers, mapping, c)) >= sd]
     return sd, (min(meets) if meets else None)

@@ -1,9 +1,10 @@
-"""From ISO 1328 quality class to vibration, and from a vibration limit back to a class.
+"""ISO 1328 quality class: how a class becomes an error SD, and the class a limit needs.
 
 The response is linear in the error, so every mean square scales exactly with the error
 variance: ``rms(sigma) = sigma * rms(1 m)``.  One closed-form evaluation per case therefore
-answers every class at once, and the inverse question (the loosest class that meets a limit)
-is exact, not a search over simulations.
+answers every class at once (the table of every model, the packaged pair included, is
+:func:`gearmj.analytic.quality.permesh.quality_table`), and the inverse question (the loosest
+class that meets a limit, :func:`required_class`) is exact, not a search over simulations.
 
 How a class becomes an error standard deviation is an *assumption*, and the result says which
 one was used (:class:`Mapping`):
@@ -28,13 +29,9 @@ import numpy as np
 
 from gearmj.analytic.errors import InputError
 from gearmj.analytic.excitation.iso1328 import CLASS_RANGE, Tolerance, reference_diameter_m, tolerance_m
-from gearmj.analytic.lti.meansquare import mean_square
 from gearmj.analytic.description.params import GearParams
-from gearmj.analytic.excitation.spectra import ErrorSpectrum, PsdReading, band_limited_white
-from gearmj.analytic.lti.system import LinearSystem
 
-__all__ = ["Mapping", "ClassMapping", "QualityRow", "QualityResult", "quality_table",
-           "required_class", "equivalent_class"]
+__all__ = ["Mapping", "ClassMapping", "QualityRow", "QualityResult", "required_class"]
 
 PAPER_CLASSES = {7: 1.0e-6, 9: 2.5e-6}
 
@@ -85,7 +82,21 @@ class ClassMapping:
         return tuple(range(CLASS_RANGE[0], CLASS_RANGE[1] + 1))
 
     def sd_m(self, quality_class: int, params: GearParams) -> float:
-        """Error SD [m] of ``quality_class``."""
+        """Error SD [m] of ``quality_class`` for the pair of ``params`` (driver ``N1``,
+        ``module``)."""
+        return self.sd_for_driver(quality_class, teeth=params.N1, module_m=params.module)
+
+    def sd_for_driver(self, quality_class: int, *, teeth: int | None,
+                      module_m: float | None) -> float:
+        """Error SD [m] of ``quality_class`` on a mesh whose driving gear has ``teeth`` and
+        ``module_m`` [m] (used by ``fraction`` only; ``None`` where unknown).
+
+        Raises
+        ------
+        InputError
+            For a class the mapping does not define, or ``fraction`` without the driver's
+            teeth and module.
+        """
         _check_class(quality_class)
         if self.kind is Mapping.PAPER:
             if quality_class not in PAPER_CLASSES:
@@ -94,9 +105,11 @@ class ClassMapping:
             return PAPER_CLASSES[quality_class]
         if self.kind is Mapping.ISO_STEP:
             return self.anchor_sd_m * math.sqrt(2.0) ** (quality_class - self.anchor_class)
-        d = reference_diameter_m(params.N1, params.module)
+        if teeth is None or module_m is None:
+            raise InputError("--mapping fraction needs the driving gear's teeth and module")
+        d = reference_diameter_m(int(teeth), module_m)
         return tolerance_m(self.tolerance, quality_class, reference_diameter_m=d,
-                           module_m=params.module) / self.k
+                           module_m=module_m) / self.k
 
     def describe(self) -> str:
         """One-line statement of the assumption."""
@@ -167,45 +180,6 @@ class QualityResult:
         raise InputError(f"class {quality_class} is not defined by {self.mapping.kind.value}")
 
 
-def _unit_rms(system: LinearSystem, band_hz: tuple[float, float],
-              reading: PsdReading) -> dict[str, float]:
-    unit = band_limited_white(band_hz[0], band_hz[1], sd_m=1.0, reading=reading)
-    r = mean_square(system, unit)
-    return dict(zip(r.dofs, map(float, r.rms)))
-
-
-def quality_table(system: LinearSystem, params: GearParams, *, mapping: ClassMapping,
-                  band_hz: tuple[float, float] = (0.0, 200.0),
-                  reading: PsdReading = PsdReading.TWO_SIDED) -> QualityResult:
-    """RMS of every DOF for every class of ``mapping`` (band-limited white error).
-
-    Parameters
-    ----------
-    system : LinearSystem
-        The model (MuJoCo extraction or Eq. 11).
-    params : GearParams
-        Gear geometry for the ``fraction`` mapping (N1, module).
-    mapping : ClassMapping
-        Class-to-SD assumption.
-    band_hz : tuple of float
-        Error band [Hz].
-    reading : PsdReading
-        SD-to-level convention (ERRATA #10).
-
-    Raises
-    ------
-    InputError
-        For a model with several meshes (one class SD per mesh is not defined yet).
-    """
-    system.require_single_mesh("the quality table")
-    unit = _unit_rms(system, band_hz, reading)
-    rows = []
-    for c in mapping.classes():
-        sd = mapping.sd_m(c, params)
-        rows.append(QualityRow(c, sd, {d: sd * v for d, v in unit.items()}))
-    return QualityResult(tuple(rows), mapping, tuple(band_hz), unit)
-
-
 def required_class(table: QualityResult, *, dof: str, limit: float) -> QualityResult:
     """Answer "which class do I need": the loosest class with RMS of ``dof`` <= ``limit``."""
     if dof not in table.rms_per_m:
@@ -219,15 +193,3 @@ def required_class(table: QualityResult, *, dof: str, limit: float) -> QualityRe
         required_class=None if best is None else best.quality_class,
         rms_at_required=None if best is None else best.rms[dof],
         margin=None if best is None or best.rms[dof] == 0 else limit / best.rms[dof] - 1.0)
-
-
-def equivalent_class(spectrum: ErrorSpectrum, mapping: ClassMapping,
-                     params: GearParams) -> tuple[float, int | None]:
-    """Error SD of a measured spectrum [m] and the finest class it meets.
-
-    Returns the SD and the smallest class number whose mapped SD is >= the measured SD
-    (None when even the coarsest class is exceeded).
-    """
-    sd = math.sqrt(spectrum.variance_m2)
-    meets = [c for c in mapping.classes() if mapping.sd_m(c, params) >= sd]
-    return sd, (min(meets) if meets else None)

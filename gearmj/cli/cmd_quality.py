@@ -1,9 +1,10 @@
 """``gearmj quality``: vibration against ISO 1328 quality class, and the class a limit needs.
 
 The stationary error model (the paper's band-limited error, its SD set by the class) runs here,
-on the packaged pair or on a ``--train`` description (every mesh at the SD of its own driving
-gear's class, independent errors; ``--dof`` then also names a force).  ``--confirm CLASS``
-checks a class with a MuJoCo ensemble of the same model, one path for both.  The production
+on the packaged pair or on a ``--train`` description through one table
+(:func:`gearmj.analytic.quality.permesh.quality_table`: every mesh at the SD of its own
+driving gear's class, independent errors; every DOF and force, and ``--dof`` names either).
+``--confirm CLASS`` checks a class with a MuJoCo ensemble of the same model.  The production
 error model (classes judged by a percentile of a batch of gearboxes) is
 :mod:`gearmj.cli.quality_percentile`.
 """
@@ -17,15 +18,15 @@ from gearmj.analytic.excitation.iso1328 import Tolerance
 from gearmj.analytic.excitation.spectra import PsdReading, read_psd_csv
 from gearmj.analytic.lti.meansquare import mean_square
 from gearmj.analytic.lti.outputs import output_mean_square
-from gearmj.analytic.quality.permesh import train_equivalent_class, train_quality_table
-from gearmj.analytic.quality.stationary import (ClassMapping, Mapping, equivalent_class,
-                                                quality_table, required_class)
+from gearmj.analytic.quality.permesh import (drivers_of, equivalent_class, pair_drivers,
+                                             quality_table)
+from gearmj.analytic.quality.stationary import ClassMapping, Mapping, required_class
 
 from gearmj.cli.model_option import add_train_option, model_from
 from gearmj.cli.options import add_param_options, params_from
 from gearmj.cli.production_options import ERROR_MODELS, add_production_options
 from gearmj.cli.scheduler import add_scheduler_options, executor_from
-from gearmj.io.output import dof_unit, dumps, format_table
+from gearmj.io.output import dumps, format_table
 from gearmj.model.extract import extract_system
 from gearmj.model.template import build_model
 
@@ -108,91 +109,32 @@ def _quality(args: argparse.Namespace) -> int:
         raise InputError("--band does not apply to --psd-file (the table sets the band)")
     band = tuple(args.band) if args.band is not None else (0.0, 200.0)
     reading = PsdReading(args.psd_reading)
-    if args.train is not None:
-        return _table_described(args, mapping, band, reading)
-    return _table_packaged(args, mapping, band, reading)
-
-
-def _table_packaged(args: argparse.Namespace, mapping: ClassMapping,
-                    band: tuple[float, float], reading: PsdReading) -> int:
-    """The class table of the packaged pair (``--params``, ``--set NAME=VALUE``)."""
-    params = params_from(args)
-    model = build_model(params)
-    system = extract_system(model)
-    if args.dof is not None and args.dof not in system.dofs:
-        raise InputError(f"unknown DOF {args.dof!r}; choose from {', '.join(system.dofs)}")
-    table = quality_table(system, params, mapping=mapping, band_hz=band, reading=reading)
-    out: dict = {"mapping": mapping.kind.value, "assumption": mapping.describe(),
-                 "band_hz": list(table.band_hz),
-                 "classes": [{"class": r.quality_class, "error_sd": r.error_sd_m, "rms": r.rms}
-                             for r in table.rows]}
-    if args.limit is not None:
-        if args.dof is None:
-            raise InputError("--limit needs --dof NAME (e.g. --dof y1)")
-        table = required_class(table, dof=args.dof, limit=args.limit)
-        out.update(dof=args.dof, limit=args.limit, required_class=table.required_class,
-                   margin=table.margin, rms_at_required=table.rms_at_required,
-                   exact="linear in the error SD: every class is exact, no search")
-    elif args.quality_class is not None:
-        row = table.row(args.quality_class)
-        if args.dof is not None and args.dof not in row.rms:
-            raise InputError(f"unknown DOF {args.dof!r}; choose from {', '.join(row.rms)}")
-        out.update(**{"class": row.quality_class, "error_sd": row.error_sd_m, "rms": row.rms})
-    else:
-        spectrum = read_psd_csv(args.psd_file)
-        sd, cls = equivalent_class(spectrum, mapping, params)
-        measured = mean_square(system, spectrum)
-        out.update(measured_error_sd=sd, equivalent_class=cls,
-                   measured_rms=dict(zip(measured.dofs, map(float, measured.rms))))
-    if args.confirm:
-        out["mc_confirmation"] = _confirm(
-            args, table, lambda c: {m: table.row(c).error_sd_m for m in system.mesh_names},
-            band, reading, params=model.params)
-    if args.json:
-        print(dumps(out))
-        return 0
-    dof = args.dof or "y1"
-    print(f"assumption: {mapping.describe()}; band {band[0]:g}-{band[1]:g} Hz")
-    micro = "u" + dof_unit(dof)  # um or urad
-    print(format_table(["class", "error SD [um]", f"rms {dof} [{micro}]"],
-                       [[r.quality_class, r.error_sd_m * 1e6, r.rms[dof] * 1e6]
-                        for r in table.rows]))
-    if args.limit is not None:
-        if table.required_class is None:
-            print(f"\nno class meets rms({dof}) <= {args.limit:g}")
-        else:
-            print(f"\nloosest class meeting rms({dof}) <= {args.limit:g}: {table.required_class} "
-                  f"(rms {table.rms_at_required:.4g}, margin {100 * table.margin:.1f} %)")
-    elif args.psd_file:
-        print(f"\nmeasured error SD {out['measured_error_sd'] * 1e6:.4g} um -> meets class "
-              f"{out['equivalent_class']}; rms({dof}) from the measured PSD "
-              f"{out['measured_rms'][dof]:.4g}")
-    for chk in out.get("mc_confirmation", []):
-        lo, hi = chk["mc_rms_ci95"][dof]
-        print(f"MC check, class {chk['class']}: rms({dof}) {chk['mc_rms'][dof]:.4g} "
-              f"[{lo:.4g}, {hi:.4g}] vs analytic {chk['analytic_rms'][dof]:.4g} "
-              f"(z {chk['z_mean_square'][dof]:+.2f})")
-    return 0
+    return _table(args, mapping, band, reading)
 
 
 def _unit(name: str) -> str:
     return "N" if name.startswith("F_") else ("m" if name.startswith("y") else "rad")
 
 
-def _table_described(args: argparse.Namespace, mapping: ClassMapping,
-                     band: tuple[float, float], reading: PsdReading) -> int:
-    """The class table of a ``--train`` description: every mesh at its class's SD.
+def _table(args: argparse.Namespace, mapping: ClassMapping,
+           band: tuple[float, float], reading: PsdReading) -> int:
+    """The class table of the model (the packaged pair, or ``--train``): every mesh at its
+    class's SD, every DOF and force.
 
     Raises
     ------
     InputError
-        For a bad description, ``--params`` with ``--train``, a mapping the description
-        cannot support, or an unknown ``--dof``.
+        For bad parameters or a bad description, ``--params`` with ``--train``, a mapping
+        the description cannot support, or an unknown ``--dof``.
     """
     choice = model_from(args)
-    assert choice.train is not None
-    res = train_quality_table(choice.system, choice.train, choice.forces, mapping=mapping,
-                              band_hz=band, reading=reading)
+    train = choice.train
+    params = params_from(args) if train is None else None
+    system = choice.system
+    drivers = (pair_drivers(params, system.mesh_names) if train is None
+               else drivers_of(train, mapping))
+    res = quality_table(system, choice.forces, drivers, mapping=mapping, band_hz=band,
+                        reading=reading)
     table = res.table
     outputs = list(table.rms_per_m)
     if args.dof is not None and args.dof not in outputs:
@@ -203,7 +145,7 @@ def _table_described(args: argparse.Namespace, mapping: ClassMapping,
 
     out: dict = {"mapping": mapping.kind.value, "assumption": mapping.describe(),
                  "applies_to": "every mesh, independent errors", "band_hz": list(table.band_hz),
-                 "dofs": list(choice.system.dofs), "forces": list(choice.forces.names),
+                 "dofs": list(system.dofs), "forces": list(choice.forces.names),
                  "classes": [{"class": r.quality_class, "error_sd": sd(r.error_sd_m),
                               "error_sd_by_mesh": m, "rms": r.rms}
                              for r, m in zip(table.rows, res.error_sd_by_mesh)]}
@@ -213,23 +155,25 @@ def _table_described(args: argparse.Namespace, mapping: ClassMapping,
         table = required_class(table, dof=args.dof, limit=args.limit)
         out.update(dof=args.dof, limit=args.limit, required_class=table.required_class,
                    margin=table.margin, rms_at_required=table.rms_at_required,
-                   exact="linear in each mesh's error variance: every class is exact, no "
-                         "search")
+                   exact=("linear in the error SD: every class is exact, no search"
+                          if system.n_mesh == 1 else
+                          "linear in each mesh's error variance: every class is exact, no "
+                          "search"))
     elif args.quality_class is not None:
         row = table.row(args.quality_class)
         out.update(**{"class": row.quality_class, "error_sd": sd(row.error_sd_m),
                       "error_sd_by_mesh": res.error_sd_of(row.quality_class), "rms": row.rms})
     else:
         spectrum = read_psd_csv(args.psd_file)
-        measured_sd, cls = train_equivalent_class(spectrum, mapping, choice.train)
-        dofs = mean_square(choice.system, spectrum)
-        forces = output_mean_square(choice.system, choice.forces, spectrum)
+        measured_sd, cls = equivalent_class(spectrum, mapping, drivers)
+        dofs = mean_square(system, spectrum)
+        forces = output_mean_square(system, choice.forces, spectrum)
         out.update(measured_error_sd=measured_sd, equivalent_class=cls,
                    measured_rms={**dict(zip(dofs.dofs, map(float, dofs.rms))),
                                  **dict(zip(forces.names, map(float, forces.rms)))})
     if args.confirm:
         out["mc_confirmation"] = _confirm(args, table, res.error_sd_of, band, reading,
-                                          train=choice.train, forces=choice.forces)
+                                          params=params, train=train, forces=choice.forces)
     if args.json:
         print(dumps(out))
         return 0
@@ -250,9 +194,11 @@ def _table_described(args: argparse.Namespace, mapping: ClassMapping,
     for chk in out.get("mc_confirmation", []):
         zs = chk["z_mean_square"]
         worst = max(zs, key=lambda k: abs(zs[k])) if zs else None
+        lo, hi = chk["mc_rms_ci95"][name]
         print(f"MuJoCo check, class {chk['class']}: {chk['rollouts']} rollouts x "
-              f"{chk['duration']:g} s; largest |z| of the mean square "
-              + (f"{abs(zs[worst]):.2f} ({worst})" if worst else "n/a (one rollout)"))
+              f"{chk['duration']:g} s; rms({name}) {chk['mc_rms'][name]:.4g} [{lo:.4g}, "
+              f"{hi:.4g}] vs analytic {chk['analytic_rms'][name]:.4g}; largest |z| of the "
+              "mean square " + (f"{abs(zs[worst]):.2f} ({worst})" if worst else "n/a (one rollout)"))
     if args.psd_file and args.limit is None and args.quality_class is None:
         print(f"\nmeasured error SD {out['measured_error_sd'] * 1e6:.4g} um on every mesh -> "
               f"meets class {out['equivalent_class']}; rms({name}) from the measured PSD "
@@ -272,8 +218,8 @@ def _confirm(args: argparse.Namespace, table, error_sd_of, band: tuple[float, fl
     Parameters
     ----------
     table : QualityTable
-        The analytic table: ``table.row(c).rms`` holds the reference of every DOF (and of
-        every force, for a train).
+        The analytic table: ``table.row(c).rms`` holds the reference of every DOF and
+        force.
     error_sd_of : callable
         ``error_sd_of(c) -> {mesh: SD [m]}`` of class ``c``, in mesh order.
     band : tuple of float
@@ -288,8 +234,8 @@ def _confirm(args: argparse.Namespace, table, error_sd_of, band: tuple[float, fl
     Returns
     -------
     list of dict
-        One JSON entry per class: its SD (``error_sd`` for the pair, ``error_sd_by_mesh`` for
-        a train), seed, step, the MC RMS with its 95 % interval, the analytic RMS and the
+        One JSON entry per class: its SD (``error_sd``, shared by the meshes or null, and
+        ``error_sd_by_mesh``), seed, step, the MC RMS with its 95 % interval, the analytic RMS and the
         ``z`` of every mean square.
     """
     import numpy as np
@@ -338,8 +284,9 @@ def _confirm(args: argparse.Namespace, table, error_sd_of, band: tuple[float, fl
         dofs = {d: row.rms[d] for d in run.dofs}
         outs = {f: row.rms[f] for f in getattr(run, "forces", ()) if f in row.rms}
         r = summarise(run, analytic_rms=dofs, analytic_force_rms=outs or None)
-        sd = ({"error_sd": row.error_sd_m} if train is None
-              else {"error_sd_by_mesh": error_sd_of(c)})
+        shared = row.error_sd_m
+        sd = {"error_sd": None if shared != shared else shared,  # NaN: the meshes differ
+              "error_sd_by_mesh": error_sd_of(c)}
         out.append({"class": c, **sd, "seed": seed, "timestep": dt,
                     "rollouts": args.rollouts, "duration": args.duration,
                     "mc_rms": {**{d: r.rms[d].value for d in r.dofs},
