@@ -164,7 +164,6 @@ def _named(analysis: str, data: dict) -> set[str]:
 #: and must then go.  The packaged pair's sweep, quality class and loaded runs still take a
 #: path of their own that reports the DOFs only.
 KNOWN_GAPS = {
-    ("pair", "sweep"): "the packaged pair's sweep lists no forces",
     ("pair", "loaded_mc"): "the packaged pair's loaded MC lists no forces and no LPTV z",
     ("pair", "backlash_mc"): "the packaged pair's backlash MC lists no forces and no LPTV z",
 }

@@ -7,10 +7,11 @@ import math
 import numpy as np
 import pytest
 
-import gearmj.analytic.lti.sweep as sweep_module
+import gearmj.analytic.lti.stacksweep as stacksweep_module
 from gearmj.analytic.errors import InputError
 from gearmj.analytic.lti.frf import Quantity
 from gearmj.analytic.lti.meansquare import mean_square
+from gearmj.analytic.lti.outputs import output_mean_square, pair_force_outputs
 from gearmj.analytic.description.params import GearParams
 from gearmj.analytic.excitation.spectra import band_limited_white, from_callable, from_table
 from gearmj.analytic.lti.sweep import Spacing, sweep, sweep_values
@@ -89,12 +90,13 @@ def test_sweep_with_callable_spectrum_goes_point_by_point():
 def test_ill_conditioned_points_are_recomputed_in_place(monkeypatch):
     """The re-do path (error bound above MAX_BOUND) keeps every point in place.
 
-    Lowering the sweep's threshold to 0 sends every point down that path; each must still
-    equal its own single evaluation (so the index bookkeeping of the re-do loop is right).
+    Lowering the threshold to 0 sends every output of every point to the quadrature of its
+    pole-residue form; each must still equal its own single evaluation (so the index
+    bookkeeping of the re-do loop is right).
     """
     base = GearParams()
     values = sweep_values(1e6, 1e9, 7, spacing=Spacing.LOG)
-    monkeypatch.setattr(sweep_module, "MAX_BOUND", 0.0)
+    monkeypatch.setattr(stacksweep_module, "MAX_BOUND", 0.0)
     got = sweep(base, "k_y1", values, WHITE)
     np.testing.assert_allclose(got.mean_square, _point_by_point(base, "k_y1", values, WHITE),
                                rtol=RTOL, atol=0)
@@ -189,3 +191,31 @@ def test_damping_range_may_start_at_zero():
 def test_empty_value_array_is_refused():
     with pytest.raises(InputError, match="non-empty"):
         sweep(GearParams(), "k_y1", np.array([]), WHITE)
+
+#: the forces' closed form and quadrature against output_mean_square, one system at a time:
+#: measured 3.3e-12 at most over 1000 points of k_y1 1e6..1e9 (the closed form's bound
+#: MAX_BOUND = 1e-10 is the promise), as the train sweep's tests hold
+FORCE_RTOL = 1e-10
+
+
+@pytest.mark.parametrize("param,start,stop,spacing", SWEEPS[:6],
+                         ids=[f"{s[0]}-{s[3].value}" for s in SWEEPS[:6]])
+def test_sweep_gives_every_force_of_the_pair(param, start, stop, spacing):
+    """``F_bearing_1``, ``F_bearing_2`` and ``F_mesh`` of every point equal the one-system
+    output mean square of the MJCF-equal Eq. 11 model with the pair's force map."""
+    base = GearParams()
+    values = sweep_values(start, stop, 9, spacing=spacing)
+    got = sweep(base, param, values, WHITE)
+    assert got.forces == ("F_bearing_1", "F_bearing_2", "F_mesh")
+    for i, v in enumerate(values):
+        p = base.replace(**{param: float(v)})
+        system = eq11_system(p)
+        ref = output_mean_square(system, pair_force_outputs(p, system), WHITE)
+        assert ref.names == got.forces
+        np.testing.assert_allclose(got.force_mean_square[i], ref.mean_square, rtol=FORCE_RTOL)
+    np.testing.assert_array_equal(got.force_rms, np.sqrt(got.force_mean_square))
+
+
+def test_velocity_sweep_lists_no_forces():
+    got = sweep(GearParams(), "k_y1", sweep_values(1e6, 1e8, 3), WHITE, quantity=Quantity.VELOCITY)
+    assert got.forces == () and got.force_mean_square.shape == (3, 0)

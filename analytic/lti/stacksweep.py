@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from gearmj.analytic.errors import InputError
-from gearmj.analytic.lti.frf import PoleResidue, pole_residue
+from gearmj.analytic.lti.frf import PoleResidue, Quantity, pole_residue
 from gearmj.analytic.lti.meansquare import (MAX_BOUND, MAX_CONDITION, MEMORY_BUDGET_BYTES, _breakpoints,
                          _closed_form, _segment_integrals, batch_size, mean_square_by_mesh)
 from gearmj.analytic.lti.outputs import output_mean_square
@@ -44,7 +44,7 @@ from gearmj.analytic.description.files import load_train
 from gearmj.analytic.lti.stack import COLUMN, TrainStack, parse_param, raw_after, stack_for
 from gearmj.analytic.lti.assembly import mesh_spectra
 
-__all__ = ["TrainSweepResult", "train_sweep"]
+__all__ = ["TrainSweepResult", "train_sweep", "stack_mean_square"]
 
 def _gauss_rules() -> tuple[tuple[NDArray, NDArray], ...]:
     rules = []
@@ -244,7 +244,7 @@ def train_sweep(path: str | Path, param: str, values: ArrayLike,
         st = stack_for(train, section, which, key, column, chunk, raw)
         for m, spec in enumerate(spectra):
             scale = (chunk / sd_ref) ** 2 if m == sd_mesh else np.ones(chunk.size)
-            share, fshare, stats = _mesh_share(st, m, spec, spectra, names, budget_bytes)
+            share, fshare, stats = stack_mean_square(st, m, spec, spectra, names, budget_bytes)
             ms[s0:s0 + chunk.size] += scale[:, None] * share
             fms[s0:s0 + chunk.size] += scale[:, None] * fshare
             n_quad += stats[0]
@@ -254,26 +254,56 @@ def train_sweep(path: str | Path, param: str, values: ArrayLike,
 
 
 def _one_by_one(st: TrainStack, i: int, m: int, names: tuple[str, ...],
-                spectra: tuple[ErrorSpectrum, ...]) -> tuple[NDArray, NDArray]:
+                spectra: tuple[ErrorSpectrum, ...],
+                quantity: Quantity) -> tuple[NDArray, NDArray]:
     """Mesh ``m``'s share of point ``i`` (DOFs, forces) through the one-system functions."""
     system = st.system(i, names)
-    return (mean_square_by_mesh(system, spectra)[m].mean_square,
-            output_mean_square(system, st.output_map(i), spectra).by_mesh[m])
+    dofs = mean_square_by_mesh(system, spectra, quantity=quantity)[m].mean_square
+    if not st.forces:
+        return dofs, np.zeros(0)
+    return dofs, output_mean_square(system, st.output_map(i), spectra).by_mesh[m]
 
 
-def _mesh_share(st: TrainStack, m: int, spec: ErrorSpectrum,
-                spectra: tuple[ErrorSpectrum, ...], names: tuple[str, ...],
-                budget_bytes: int) -> tuple[NDArray, NDArray, tuple[int, int]]:
+def stack_mean_square(st: TrainStack, m: int, spec: ErrorSpectrum,
+                      spectra: tuple[ErrorSpectrum, ...], names: tuple[str, ...],
+                      budget_bytes: int = MEMORY_BUDGET_BYTES, *,
+                      quantity: Quantity = Quantity.DISPLACEMENT
+                      ) -> tuple[NDArray, NDArray, tuple[int, int]]:
     """Mean squares of every DOF and force of the stack caused by mesh ``m``'s error.
 
-    Returns the DOF share (B, n), the force share (B, nforce) and the counts of points that
-    used quadrature and the one-system functions.
+    Parameters
+    ----------
+    st : TrainStack
+        The variants (any model: a train's :func:`stack_for`, the packaged pair's
+        :func:`gearmj.analytic.lti.sweep.sweep`).
+    m : int
+        The mesh whose error drives.
+    spec : ErrorSpectrum
+        Its spectrum (two-sided per rad/s).
+    spectra : tuple of ErrorSpectrum
+        Every mesh's spectrum (for the one-system fallback).
+    names : tuple of str
+        The mesh names.
+    budget_bytes : int
+        Working memory of the closed form [bytes].
+    quantity : Quantity
+        DOF displacement or velocity; the forces (if the stack has any) need the
+        displacement residues, so a velocity stack carries none.
+
+    Returns
+    -------
+    tuple
+        The DOF share (B, n), the force share (B, nforce) and the counts of points that
+        used quadrature and the one-system functions.
     """
+    if st.forces and quantity is not Quantity.DISPLACEMENT:
+        raise InputError("force outputs are displacement-based: a velocity sweep lists the "
+                         "DOFs only")
     B = st.M.shape[0]
     if not isinstance(spec, PiecewiseLinearSpectrum):
-        parts = [_one_by_one(st, i, m, names, spectra) for i in range(B)]
+        parts = [_one_by_one(st, i, m, names, spectra, quantity) for i in range(B)]
         return np.array([p[0] for p in parts]), np.array([p[1] for p in parts]), (0, B)
-    pr = pole_residue(st.M, st.C, st.K, st.J[:, m], st.k[:, m], st.c[:, m])
+    pr = pole_residue(st.M, st.C, st.K, st.J[:, m], st.k[:, m], st.c[:, m], quantity=quantity)
     part, bd = _closed_form(pr, spec, budget_bytes=budget_bytes)
     fpart, fbd, (E, D, r) = _output_closed_form(pr, st, slice(0, B), m, spec, budget_bytes)
     share, fshare = np.maximum(part, 0.0), np.maximum(fpart, 0.0)
@@ -281,6 +311,12 @@ def _mesh_share(st: TrainStack, m: int, spec: ErrorSpectrum,
     bad = ~np.isfinite(bd).all(axis=1) | ~np.isfinite(fbd).all(axis=1)
     flag = np.hstack([bd, fbd]) > MAX_BOUND
     flag[bad] = False
+    if quantity is not Quantity.DISPLACEMENT:
+        # the quadrature below measured 4e-9 off on a velocity FRF (its direct term) where
+        # mean_square agreed with adaptive quadrature to 2e-13: such a point goes through
+        # the one-system functions
+        bad |= flag.any(axis=1)
+        flag[:] = False
     # outputs whose closed form cancels: Gauss quadrature of the same pole-residue form
     pts = np.flatnonzero(flag.any(axis=1))
     if pts.size:
@@ -302,5 +338,5 @@ def _mesh_share(st: TrainStack, m: int, spec: ErrorSpectrum,
             both[i, np.flatnonzero(cols)[j]] = value
         share, fshare = both[:, :n], both[:, n:]
     for i in np.flatnonzero(bad):
-        share[i], fshare[i] = _one_by_one(st, i, m, names, spectra)
+        share[i], fshare[i] = _one_by_one(st, i, m, names, spectra, quantity)
     return share, fshare, (int(pts.size), int(bad.sum()))

@@ -1,11 +1,15 @@
-"""Vectorised parameter sweeps: RMS of every DOF over a range of one parameter.
+"""Vectorised parameter sweeps of the packaged pair: RMS of every DOF and force over one parameter.
 
 The points are assembled as stacks of Eq. 11 systems (:func:`gearmj.analytic.lti.system.eq11_batch`,
-which the tests hold equal to the MJCF extraction to 1e-12 for random parameter sets) and
-integrated in closed form a stack at once.  Stacks are sized by
+which the tests hold equal to the MJCF extraction to 1e-12 for random parameter sets), with
+the pair's force outputs (``F_bearing_1``, ``F_bearing_2``, ``F_mesh``, as
+:func:`gearmj.analytic.lti.outputs.pair_force_outputs` writes them), as one
+:class:`gearmj.analytic.lti.stack.TrainStack`, and integrated by the train sweep's kernel
+(:func:`gearmj.analytic.lti.stacksweep.stack_mean_square`: the closed form a stack at once,
+Gauss quadrature of the same pole-residue form for outputs whose closed form cancels badly,
+the one-system functions for nearly defective points).  Stacks are sized by
 :func:`gearmj.analytic.lti.meansquare.batch_size`, so memory stays near a fixed budget (64 MiB)
-for any number of points and any length of PSD table.  Points whose eigenvectors are ill-conditioned
-or whose closed form cancels badly are recomputed one by one through :func:`mean_square`.
+for any number of points and any length of PSD table.
 """
 
 from __future__ import annotations
@@ -19,10 +23,12 @@ from numpy.typing import NDArray
 
 from gearmj.analytic.errors import InputError
 from gearmj.analytic.lti.frf import Quantity
-from gearmj.analytic.lti.meansquare import MAX_BOUND, batch_size, mean_square, mean_square_batch
+from gearmj.analytic.lti.meansquare import batch_size
 from gearmj.analytic.description.params import GearParams
 from gearmj.analytic.excitation.spectra import ErrorSpectrum, PiecewiseLinearSpectrum
-from gearmj.analytic.lti.system import DOFS, LinearSystem, eq11_batch
+from gearmj.analytic.lti.stack import TrainStack
+from gearmj.analytic.lti.stacksweep import stack_mean_square
+from gearmj.analytic.lti.system import DOFS, eq11_batch
 
 __all__ = ["Spacing", "SweepResult", "sweep", "sweep_values"]
 
@@ -38,7 +44,7 @@ class Spacing(enum.Enum):
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class SweepResult:
-    """RMS of every DOF along a one-parameter sweep.
+    """RMS of every DOF and force along a one-parameter sweep.
 
     Attributes
     ----------
@@ -52,6 +58,14 @@ class SweepResult:
         Mean squares (SI^2).
     elapsed_s : float
         Wall time of the computation itself [s].
+    forces : tuple of str
+        Force names (``F_bearing_1``, ``F_bearing_2``, ``F_mesh``; none for a velocity
+        sweep).
+    force_mean_square : ndarray, shape (N, nforce)
+        Mean square of every force [N^2].
+    n_quadrature, n_recomputed : int
+        Points whose closed form cancelled for some outputs (integrated by quadrature), and
+        points recomputed through the one-system functions.
     """
 
     param: str
@@ -59,6 +73,16 @@ class SweepResult:
     dofs: tuple[str, ...]
     mean_square: NDArray[np.float64]
     elapsed_s: float
+    forces: tuple[str, ...] = ()
+    force_mean_square: NDArray[np.float64] = dataclasses.field(
+        default_factory=lambda: np.zeros((0, 0)))
+    n_quadrature: int = 0
+    n_recomputed: int = 0
+
+    @property
+    def force_rms(self) -> NDArray[np.float64]:
+        """RMS of every force [N], shape (N, nforce)."""
+        return np.sqrt(self.force_mean_square)
 
     @property
     def rms(self) -> NDArray[np.float64]:
@@ -87,7 +111,8 @@ def sweep_values(start: float, stop: float, num: int, *,
 
 def sweep(base: GearParams, param: str, values: NDArray, spectrum: ErrorSpectrum, *,
           quantity: Quantity = Quantity.DISPLACEMENT) -> SweepResult:
-    """RMS of every DOF for ``param`` taking each of ``values`` (other parameters from ``base``).
+    """RMS of every DOF and force for ``param`` taking each of ``values`` (other parameters
+    from ``base``).
 
     Parameters
     ----------
@@ -99,6 +124,13 @@ def sweep(base: GearParams, param: str, values: NDArray, spectrum: ErrorSpectrum
         Values of ``param`` (SI); each is validated like a single parameter set.
     spectrum : ErrorSpectrum
         Error PSD (two-sided per rad/s inside).
+    quantity : Quantity
+        DOF displacement (with the forces) or velocity (the DOFs only).
+
+    Raises
+    ------
+    InputError
+        For an unknown or non-sweepable parameter, bad values, or an undamped point.
     """
     if param not in GearParams.names():
         raise InputError(f"unknown parameter {param!r}; valid names: {', '.join(GearParams.names())}")
@@ -116,22 +148,49 @@ def sweep(base: GearParams, param: str, values: NDArray, spectrum: ErrorSpectrum
     fixed = {n: float(v) for n, v in base.as_dict().items()}
     n_seg = spectrum.omega_rad_s.size - 1 if isinstance(spectrum, PiecewiseLinearSpectrum) else 1
     step = batch_size(n_seg, len(DOFS))
+    with_forces = quantity is Quantity.DISPLACEMENT
+    forces = FORCES if with_forces else ()
     ms = np.zeros((vals.size, len(DOFS)))
+    fms = np.zeros((vals.size, len(forces)))
+    n_quad = n_redo = 0
     for s in range(0, vals.size, step):
         # one batch of systems at a time: memory stays within the closed form's budget
         chunk = vals[s:s + step]
         arrays = {n: np.full(chunk.size, v) for n, v in fixed.items()}
         arrays[param] = chunk
-        M, C, K, J = eq11_batch(arrays)
-        if isinstance(spectrum, PiecewiseLinearSpectrum):
-            part, bound = mean_square_batch(M, C, K, J, arrays["k_t"], arrays["c_t"], spectrum,
-                                            quantity=quantity)
-            redo = np.flatnonzero(np.any(bound > MAX_BOUND, axis=1))
-            ms[s:s + chunk.size] = np.maximum(part, 0.0)
-        else:
-            redo = np.arange(chunk.size)
-        for i in redo:
-            system = LinearSystem(DOFS, M[i], C[i], K[i], J[i], arrays["k_t"][i],
-                                  arrays["c_t"][i])
-            ms[s + i] = mean_square(system, spectrum, quantity=quantity).mean_square
-    return SweepResult(param, vals, DOFS, ms, time.perf_counter() - start)
+        st = _pair_stack(arrays, with_forces)
+        share, fshare, (q, r) = stack_mean_square(st, 0, spectrum, (spectrum,), MESH_NAMES,
+                                                  quantity=quantity)
+        ms[s:s + chunk.size] = share
+        fms[s:s + chunk.size] = fshare
+        n_quad += q
+        n_redo += r
+    return SweepResult(param, vals, DOFS, ms, time.perf_counter() - start, forces, fms,
+                       n_quad, n_redo)
+
+
+#: the packaged pair's force outputs (:func:`gearmj.analytic.lti.outputs.pair_force_outputs`)
+FORCES = ("F_bearing_1", "F_bearing_2", "F_mesh")
+#: the packaged pair's mesh
+MESH_NAMES = ("mesh",)
+
+
+def _pair_stack(v: dict[str, NDArray], with_forces: bool) -> TrainStack:
+    """Eq. 11 of every point of ``v`` and the pair's forces, as a one-mesh stack.
+
+    ``F_bearing_i = k_yi y_i + c_yi y_i'``, ``F_mesh = k_t (J x + e) + c_t (J x' + e')``
+    (the sign of :func:`gearmj.analytic.lti.outputs.mesh_force_outputs`).
+    """
+    M, C, K, J = eq11_batch(v)
+    B, n = J.shape
+    k, c = v["k_t"][:, None], v["c_t"][:, None]
+    nf = len(FORCES) if with_forces else 0
+    Dx, Dv = np.zeros((B, nf, n)), np.zeros((B, nf, n))
+    De, Ded = np.zeros((B, nf, 1)), np.zeros((B, nf, 1))
+    if with_forces:
+        for row, (dof, kb, cb) in enumerate((("y1", "k_y1", "c_y1"), ("y2", "k_y2", "c_y2"))):
+            Dx[:, row, DOFS.index(dof)] = v[kb]
+            Dv[:, row, DOFS.index(dof)] = v[cb]
+        Dx[:, 2], Dv[:, 2] = k * J, c * J
+        De[:, 2, 0], Ded[:, 2, 0] = k[:, 0], c[:, 0]
+    return TrainStack(DOFS, M, C, K, J[:, None, :], k, c, Dx, Dv, De, Ded, FORCES[:nf])

@@ -2,8 +2,9 @@
 
 Without ``--train`` the parameter is a :class:`~gearmj.analytic.description.params.GearParams`
 field of the packaged pair (``k_t``, ...); with ``--train FILE`` it is any numeric key of the
-description, ``SECTION.WHICH.KEY`` (``gear.g1.bearing_stiffness_n_m``), and every bearing and
-mesh force is swept beside every DOF.
+description, ``SECTION.WHICH.KEY`` (``gear.g1.bearing_stiffness_n_m``).  Either way every
+bearing and mesh force is swept beside every DOF, through one kernel
+(:func:`gearmj.analytic.lti.stacksweep.stack_mean_square`) and one output.
 """
 
 from __future__ import annotations
@@ -78,24 +79,8 @@ def _sweep(args: argparse.Namespace) -> int:
         raise InputError("give one of --error-sd, --psd-level or --psd-file")
     params = params_from(args)
     spectrum = spectrum_from(args)
-    values = _values(args)
-    result = sweep(params, args.param, values, spectrum)
-    if args.csv:
-        _write_csv(args.csv, args.param, result.values,
-                   {d: result.rms[:, i] for i, d in enumerate(result.dofs)})
-    if args.json:
-        print(dumps({"param": result.param, "values": result.values,
-                     "rms": {d: result.rms[:, i] for i, d in enumerate(result.dofs)},
-                     "elapsed_s": result.elapsed_s}))
-        return 0
-    unit = FIELD_UNITS[args.param]
-    header = [f"{args.param} [{unit}]", *(f"rms {d} [{dof_unit(d)}]" for d in result.dofs)]
-    rms = result.rms
-    for line in table_lines(header, lambda: ([float(v), *map(float, row)]
-                                             for v, row in zip(result.values, rms))):
-        print(line)
-    print(f"\n{len(values)} points in {result.elapsed_s * 1e3:.2f} ms")
-    return 0
+    result = sweep(params, args.param, _values(args), spectrum)
+    return _emit(args, result, FIELD_UNITS[args.param])
 
 
 def _sweep_key(args: argparse.Namespace) -> int:
@@ -110,10 +95,15 @@ def _sweep_key(args: argparse.Namespace) -> int:
         raise InputError("--params sets the paper's pair; with --train use "
                          "--set SECTION.WHICH.KEY=VALUE")
     default = spectrum_from(args) if any_error_option(args) else None
-    values = _values(args)
     reading = PsdReading(args.psd_reading or PsdReading.TWO_SIDED.value)
-    r = train_sweep(args.train, args.param, values, default, assignments=args.assignments,
-                    reading=reading)
+    r = train_sweep(args.train, args.param, _values(args), default,
+                    assignments=args.assignments, reading=reading)
+    return _emit(args, r, _key_unit(r.param))
+
+
+def _emit(args: argparse.Namespace, r, unit: str) -> int:
+    """Print (table or ``--json``) and write (``--csv``) a sweep of any model: every DOF and
+    every force, each point's RMS and mean square."""
     outputs = (*r.dofs, *r.forces)
     rms = [*r.rms.T, *r.force_rms.T]
     if args.csv:
@@ -130,10 +120,9 @@ def _sweep_key(args: argparse.Namespace) -> int:
                      "elapsed_s": r.elapsed_s}))
         return 0
     units = (*(dof_unit(d) for d in r.dofs), *("N",) * len(r.forces))
-    header = [f"{r.param} [{_key_unit(r.param)}]",
-              *(f"rms {o} [{u}]" for o, u in zip(outputs, units))]
+    header = [f"{r.param} [{unit}]", *(f"rms {o} [{u}]" for o, u in zip(outputs, units))]
     for line in table_lines(header, lambda: ([float(v), *(float(col[k]) for col in rms)]
                                              for k, v in enumerate(r.values))):
         print(line)
-    print(f"\n{len(values)} points in {r.elapsed_s * 1e3:.2f} ms")
+    print(f"\n{len(r.values)} points in {r.elapsed_s * 1e3:.2f} ms")
     return 0
