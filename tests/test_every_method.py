@@ -161,12 +161,8 @@ def _named(analysis: str, data: dict) -> set[str]:
 
 
 #: what the JSON still leaves out, as a ratchet: each entry fails (strict xfail) once mended,
-#: and must then go.  The packaged pair's sweep, quality class and loaded runs still take a
-#: path of their own that reports the DOFs only.
-KNOWN_GAPS = {
-    ("pair", "loaded_mc"): "the packaged pair's loaded MC lists no forces and no LPTV z",
-    ("pair", "backlash_mc"): "the packaged pair's backlash MC lists no forces and no LPTV z",
-}
+#: and must then go.  Every analysis of every model lists every output today.
+KNOWN_GAPS: dict[tuple[str, str], str] = {}
 
 
 def _cases(models, analyses):
@@ -262,6 +258,14 @@ def test_lptv_against_the_loaded_mc(capsys, cache, model, analysis):
             assert abs(z) <= t, (o, z, t)
 
 
+def _per_mesh(data: dict, key: str) -> dict:
+    """A loaded run's per-mesh figure as ``{mesh: value}``: a train's JSON gives the dict; the
+    packaged pair's keeps the one number of its one mesh that it printed before it listed
+    every output."""
+    value = data[key]
+    return value if isinstance(value, dict) else {m: value for m in data["meshes"]}
+
+
 @pytest.mark.parametrize(("model", "analysis"), _cases(MODELS, ["backlash_mc"]))
 def test_backlash_mc_against_the_linear_mesh(capsys, cache, model, analysis):
     """A 20 um gap under 200 N m.  On the pair the drive flank never opens (static
@@ -271,9 +275,9 @@ def test_backlash_mc_against_the_linear_mesh(capsys, cache, model, analysis):
     time out of contact."""
     mc = run(capsys, cache, model, analysis)
     assert "no backlash" in mc["lptv_reference"]
-    loss = mc["contact_loss_fraction"]
-    assert set(loss) == set(mc["backlash_m"]) and all(0 <= v <= 1 for v in loss.values())
-    assert all(v == 2e-5 for v in mc["backlash_m"].values())
+    loss, gap = _per_mesh(mc, "contact_loss_fraction"), _per_mesh(mc, "backlash_m")
+    assert set(loss) == set(gap) == set(mc["meshes"]) and all(0 <= v <= 1 for v in loss.values())
+    assert all(v == 2e-5 for v in gap.values())
     if _loaded_error(model):
         assert all(v == 0.0 for v in loss.values()), loss
         t = _t99(mc["rollouts"])
@@ -335,13 +339,15 @@ def _compare(a, b, path, out):
 #: the top-level JSON keys whose numbers still differ between the packaged pair and
 #: paper_pair.toml, as a ratchet (the set must shrink exactly when one is mended).  The
 #: stationary MC gives the same ensemble figures, but its intervals and z-scores come out
-#: differently on the two paths; the loaded runs of the packaged pair predict another
-#: integrator bias (and list no forces).
+#: differently on the two paths.  The loaded runs of the packaged pair keep the integrator
+#: bias of the DOFs they printed before (the whole periodic orbit's); the train's prediction
+#: is over the kept window, which the pair reports apart (``integrator_bias_window``: the
+#: two add up to the train's, checked below) and its ``z_sd`` includes.
 KNOWN_PAIR_DIFF = {
     "mc": {"rms_ci95", "sd_ci95", "force_rms_ci95", "force_sd_ci95", "z_mean_square",
            "z_force_mean_square", "interval_warnings"},
-    "loaded_mc": {"forces", "integrator_bias", "integrator_bias_parts"},
-    "backlash_mc": {"forces", "integrator_bias", "integrator_bias_parts"},
+    "loaded_mc": {"integrator_bias", "integrator_bias_parts"},
+    "backlash_mc": {"integrator_bias", "integrator_bias_parts"},
 }
 
 
@@ -355,3 +361,19 @@ def test_paper_pair_toml_gives_the_default_pairs_numbers(capsys, cache, analysis
         (p, v) for p, v in out if v is not None and p[0] not in KNOWN_PAIR_DIFF.get(analysis, ()))[:10]
     same = {p[0] for p, v in out if v is None}
     assert len(same) >= 2, same    # figures besides the known differences were compared
+
+
+@pytest.mark.parametrize("analysis", ["loaded_mc", "backlash_mc"])
+def test_the_pairs_bias_and_its_window_part_are_the_trains_bias(capsys, cache, analysis):
+    """The packaged pair's whole-orbit bias plus its kept window's part is paper_pair.toml's
+    prediction over the kept window, output by output: the window part is the difference of
+    the same two predictions, so adding it back is exact but for the rounding of that
+    difference and that sum (two units in the last place of the largest term; measured
+    equal to the bit on 2 rollouts x 0.3 s)."""
+    pair, paper = run(capsys, cache, "pair", analysis), run(capsys, cache, "paper", analysis)
+    whole, window = pair["integrator_bias"], pair["integrator_bias_window"]
+    assert set(whole) == set(window) == set(pair["lptv_sd"])
+    for o, v in whole.items():
+        ref = paper["integrator_bias"][PAIR_NAMES[o]]
+        ulp = np.finfo(float).eps * max(abs(v), abs(window[o]), abs(ref))
+        assert abs(v + window[o] - ref) <= 4 * ulp, (o, v, window[o], ref)

@@ -26,7 +26,7 @@ from gearmj.analytic.lptv.mesherror import MeshError
 from gearmj.analytic.lptv.response import lptv_response
 from gearmj.cli.main import build_parser
 from gearmj.cli.loaded_setup import loaded_case
-from gearmj.cli.mc_loaded import window_share
+from gearmj.cli.loaded_reference import window_share
 from gearmj.sim.runner import run_plans
 from gearmj.sim.ensemble import MonteCarloConfig
 from gearmj.sim.loadedmeshes import plan_loaded_meshes

@@ -19,7 +19,7 @@ from scipy import stats as sps
 from gearmj.analytic.excitation.spectra import band_limited_white
 from gearmj.analytic.lptv.meshstiffness import MeshStiffness
 from gearmj.cli.main import main
-from gearmj.cli.mc_loaded import window_share
+from gearmj.cli.loaded_reference import window_share
 from gearmj.sim.control_variate import (meshes_window_control, regression_estimate,
                                         window_control)
 from gearmj.sim.periodicbias import step_average

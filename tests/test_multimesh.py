@@ -14,7 +14,6 @@ from gearmj.analytic.lti.meansquare import mean_square, mean_square_by_mesh, res
 from gearmj.analytic.lti.outputs import (OutputMap, combine, dof_outputs, mesh_force_outputs,
                                      output_frequency_response, output_mean_square)
 from gearmj.analytic.description.params import GearParams
-from gearmj.analytic.lti.outputs import mesh_force_outputs
 from gearmj.analytic.quality.permesh import pair_drivers, quality_table
 from gearmj.analytic.quality.stationary import ClassMapping, Mapping
 from gearmj.analytic.excitation.spectra import band_limited_white, from_callable, from_table

@@ -2,7 +2,7 @@
 
 import math
 
-from gearmj.cli.mc_loaded import sd_z
+from gearmj.cli.loaded_reference import sd_z
 
 
 def test_z_from_the_interval_and_the_widened_reference():

@@ -9,14 +9,18 @@ the same case (without backlash: the LPTV method has no gap, so under backlash t
 is the linear mesh's and says so).
 
 On the packaged pair the run is :func:`gearmj.sim.loaded.plan_loaded` of the options'
-:class:`~gearmj.sim.loaded.LoadedConfig`, with the control-variate SD of every DOF; a
-``--timestep`` must keep the predicted bias within ``--bias-bound``.
+:class:`~gearmj.sim.loaded.LoadedConfig` (the same ensemble figures as the pair's train,
+``examples/paper_pair.toml``, to the bit), with the control-variate SD of every DOF; a
+``--timestep`` must keep the predicted bias within ``--bias-bound``.  Its bearing and mesh
+forces stream beside the DOFs, and the LPTV reference of the same case is the train's
+(:mod:`gearmj.cli.loaded_reference`): the ``z`` of every output takes the bias predicted over
+the kept window, which the pair reports as its whole-orbit ``integrator_bias`` plus
+``integrator_bias_window``.
 """
 
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 
 
@@ -24,6 +28,7 @@ from gearmj.analytic.errors import InputError
 from gearmj.analytic.lptv.response import lptv_response
 
 from gearmj.cli.error_file import error_files_requested
+from gearmj.cli.loaded_reference import reference_keys
 from gearmj.cli.loaded_setup import loaded_case
 from gearmj.cli.mcrun import ensemble_config, integrator_from, keep_and_write, packaged_inputs
 from gearmj.cli.scheduler import executor_from
@@ -36,50 +41,7 @@ from gearmj.sim.loadedstep import choose_loaded_timestep
 from gearmj.sim.results import summarise, write_result
 from gearmj.sim.strategies import compiled_loaded_train
 
-__all__ = ["mc_loaded", "auto_loaded_timestep", "sd_z", "window_share"]
-
-
-#: relative scatter between rollouts below which they count as one orbit (round-off)
-ROUNDOFF_SCATTER = 1e-9
-
-
-def sd_z(value: float, ci95: tuple[float, float], reference: float, bias: float) -> float:
-    """``z`` of an SD against ``reference`` widened by its predicted relative variance bias.
-
-    NaN without an interval (a single rollout), and where the rollouts do not scatter beyond
-    round-off (no random error: every rollout is the same orbit, so a ``z`` would divide a
-    deterministic difference by round-off).  The standard error is read off the 95 %
-    interval, ``(hi - lo) / (2 x 1.96)``; the reference becomes ``reference sqrt(1 + bias)``,
-    what the integrator is predicted to give.
-    """
-    if ci95 is None or ci95[0] is None or ci95[1] is None:
-        return float("nan")  # one rollout: no interval
-    se = (ci95[1] - ci95[0]) / (2.0 * 1.959963984540054)
-    ref = reference * math.sqrt(max(1.0 + bias, 0.0))
-    if not se > ROUNDOFF_SCATTER * max(abs(value), abs(ref)):
-        return float("nan")
-    return float((value - ref) / se)
-
-
-def window_share(run, bias) -> dict[str, float]:
-    """Per DOF, the relative shift of the run's expected variance by its finite window's
-    random part: a window's variance about its own mean misses the slow random motion.
-
-    The exact expectation of each rollout's control (the constant-stiffness response's
-    window variance, :mod:`gearmj.sim.control_variate`) against its stationary value (the
-    random variance of ``bias``), weighted by the random share of the variance.  Empty
-    without controls or a prediction.
-    """
-    if bias is None or getattr(run, "control_expected", None) is None:
-        return {}
-    out = {}
-    for i, d in enumerate(run.dofs):
-        j = bias.dofs.index(d)
-        v_r, v_p = float(bias.random_variance[j]), float(bias.periodic_variance[j])
-        if v_r > 0:
-            m = float(run.control_expected[:, i].mean())
-            out[d] = (m / v_r - 1.0) * v_r / (v_r + v_p)
-    return out
+__all__ = ["mc_loaded", "auto_loaded_timestep"]
 
 
 def _timestep(args, case, spectra, integrator: Integrator) -> float:
@@ -182,33 +144,22 @@ def _loaded_described(args: argparse.Namespace, bar_for) -> int:
         for path in write_result(summarise(run), args.out):
             print(f"wrote {path}", file=sys.stderr)
     data = run.to_json()
-    lptv_sd = {**dict(zip(ref.dofs, map(float, ref.sd))),
-               **dict(zip(ref.force_names, map(float, ref.force_sd)))}
+    data.update(reference_keys(data, run, case, ref, b,
+                               gapped=any(x is not None for x in backlash)))
     bias = dict(zip(b.dofs, map(float, b.relative))) if b is not None else {}
-    window = window_share(run, b)
-    force_sd = data.get("force_sd", {})
-    force_ci = data.get("force_sd_ci95", {})
-    sd = {**data["sd"], **force_sd}
-    ci = {**data["sd_ci95"], **force_ci}
     outputs = list(run.dofs) + list(run.forces)
+    sd = {**data["sd"], **data.get("force_sd", {})}
+    ci = {**data["sd_ci95"], **data.get("force_sd_ci95", {})}
+    lptv_sd = data["lptv_sd"]
     data.update({
-        "lptv_sd": lptv_sd, "lptv_reference": ("LPTV method, linear mesh (no backlash)"
-                                               if any(x is not None for x in backlash)
-                                               else "LPTV method"),
         "integrator_bias": {o: bias.get(o) for o in outputs},
-        "window_bias_random": window or None,
-        "z_sd": {o: sd_z(sd[o], ci[o], lptv_sd[o], bias.get(o, 0.0) + window.get(o, 0.0))
-                 for o in outputs if o in sd and o in ci},
-        "z_sd_note": ("(MC sd - LPTV sd sqrt(1 + integrator_bias + window_bias_random)) / "
-                      "standard error read off the 95 % interval"),
         "integrator_bias_note": ("predicted relative bias of each variance: the exact "
                                  "discrete periodic orbit over the kept window against the "
                                  "exact periodic response, plus the linear guard for the "
                                  "random part of the DOFs (0 for the forces' random part)"),
-        "meshes": case.meshes_json(dict(zip(ref.force_names, map(float, ref.force_mean)))),
         "backlash_m": dict(zip(train.mesh_names, backlash)),
         "operating_point": op.describe(), "train": train.source,
-        "timestep_s": timestep, "dofs": list(run.dofs), "forces": list(run.forces)})
+        "timestep_s": timestep})
     if args.json:
         print(dumps(data))
         return 130 if run.interrupted else 0
@@ -227,6 +178,9 @@ def _loaded_packaged(args: argparse.Namespace, bar_for) -> int:
     measured = error_files_requested(args)
     params, spectrum, integrator, gm = packaged_inputs(args, measured=measured)
     lc = _loaded_config(args, params)
+    # the LPTV case of the same pair (the one a train's run takes); a measured record has no
+    # PSD for it
+    case = None if measured else loaded_case(args, speed_rpm=args.speed_rpm, command="mc")
     chosen = None  # the loaded step choice, whose prediction the plan reuses
     timestep = args.timestep
     if timestep is None:
@@ -236,7 +190,8 @@ def _loaded_packaged(args: argparse.Namespace, bar_for) -> int:
     config = ensemble_config(args, timestep_s=timestep, integrator=integrator)
     if args.out:
         check_writable_dir(args.out)  # fail now, not after the ensemble
-    return _run_packaged(args, lc, spectrum, config, gm, bar_for(config), chosen=chosen)
+    return _run_packaged(args, lc, spectrum, config, gm, bar_for(config), chosen=chosen,
+                         case=case)
 
 
 def _loaded_config(args, params):
@@ -270,7 +225,7 @@ def auto_loaded_timestep(spectrum, lc, integrator: Integrator, *, params, bound:
     return choice
 
 
-def _checked_plan(args, lc, spectrum, config, gm, *, chosen):
+def _checked_plan(args, lc, spectrum, config, gm, *, chosen, outputs=None):
     """The loaded plan; a step given with --timestep must meet --bias-bound (``chosen``: the
     step choice, ``None`` for a --timestep)."""
     from gearmj.sim.loaded import plan_loaded
@@ -278,7 +233,8 @@ def _checked_plan(args, lc, spectrum, config, gm, *, chosen):
 
     plan = plan_loaded(spectrum, config, lc, params=gm.params,
                        control_variate=args.control_variate,
-                       integrator_bias=chosen.bias if chosen is not None else None)
+                       integrator_bias=chosen.bias if chosen is not None else None,
+                       outputs=outputs)
     b = plan.integrator_bias
     if chosen is not None:
         return plan
@@ -298,16 +254,22 @@ def _checked_plan(args, lc, spectrum, config, gm, *, chosen):
         f"above the bound {args.bias_bound:g}; {advice} (or raise --bias-bound)")
 
 
-def _run_packaged(args, lc, spectrum, config, gm, bar, *, chosen) -> int:
-    """Run and print the packaged pair's loaded plan (:mod:`gearmj.sim.loaded`)."""
+def _run_packaged(args, lc, spectrum, config, gm, bar, *, chosen, case) -> int:
+    """Run and print the packaged pair's loaded plan (:mod:`gearmj.sim.loaded`) against the
+    LPTV method of ``case`` (``None``: a measured record, no reference)."""
+    from gearmj.sim.loaded import plan_bias
     from gearmj.sim.runner import run_plans
 
-    plan = _checked_plan(args, lc, spectrum, config, gm, chosen=chosen)
+    plan = _checked_plan(args, lc, spectrum, config, gm, chosen=chosen,
+                         outputs=None if case is None else case.outputs)
     with executor_from(args) as executor:
         run = run_plans([plan], executor=executor, progress=bar)[0]
     base = run.as_monte_carlo_run()
     keep_and_write(base, summarise(base), requested=config.rollouts, out_dir=args.out)
     data = run.to_json()
+    if case is not None:
+        data.update(_packaged_reference(data, run, case, plan, plan_bias(plan, kept=False),
+                                        plan_bias(plan, kept=True), lc))
     if args.json:
         print(dumps(data))
     else:
@@ -326,4 +288,42 @@ def _run_packaged(args, lc, spectrum, config, gm, bar, *, chosen) -> int:
         print(f"\n{data['mesh_stiffness']['kind']} mesh stiffness; mesh frequency "
               f"{data['mesh_frequency_hz']:g} Hz; contact-loss fraction "
               f"{data['contact_loss_fraction']:.4g}; {data['steps_per_second']:,.0f} steps/s")
+        if case is not None:
+            _print_reference(data, run)
     return 130 if base.interrupted else 0
+
+
+def _print_reference(data: dict, run) -> None:
+    """Every output's SD against the LPTV reference (the pair's second table)."""
+    sd = {**data["sd"], **data.get("force_sd", {})}
+    bias, window = data.get("integrator_bias") or {}, data.get("integrator_bias_window") or {}
+    nan = float("nan")
+    rows = [[o, dof_unit(o) if o in run.dofs else "N", sd[o], data["lptv_sd"][o],
+             bias.get(o, nan), window.get(o, nan), data["z_sd"].get(o, nan)]
+            for o in (*run.dofs, *run.forces)]
+    print()
+    print(format_table(["output", "unit", "sd", "LPTV sd", "bias", "window bias", "z(sd)"],
+                       rows))
+    print(f"\nreference: {data['lptv_reference']}")
+
+
+def _packaged_reference(data: dict, run, case, plan, whole, window, lc) -> dict:
+    """The pair's LPTV reference keys (:func:`gearmj.cli.loaded_reference.reference_keys`) and
+    its forces' bias; the pair's own ``integrator_bias`` of the DOFs stays the whole orbit's,
+    and ``integrator_bias_window`` is what the kept window adds to it (the ``z`` uses both)."""
+    op = case.op
+    ref = lptv_response(case.choice.system, case.stiffness, case.spectra,
+                        f_mesh_hz=op.f_base_hz, force=case.force, orders=op.orders,
+                        outputs=case.outputs, errors=case.errors)
+    out = reference_keys(data, run, case, ref, window, gapped=lc.backlash_m is not None)
+    if whole is not None and window is not None:
+        dofs_bias = data.get("integrator_bias") or {}
+        out["integrator_bias"] = {**dofs_bias, **{
+            o: float(v) for o, v in zip(whole.dofs, whole.relative) if o not in dofs_bias}}
+        out["integrator_bias_window"] = {
+            o: float(w - v) for o, v, w in zip(whole.dofs, whole.relative, window.relative)}
+        out["integrator_bias_window_note"] = (
+            "the kept window's part of the predicted bias (the periodic orbit over the kept "
+            "steps against the whole orbit's); z_sd takes integrator_bias plus this")
+    out["operating_point"] = op.describe()
+    return out

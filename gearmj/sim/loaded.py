@@ -69,6 +69,7 @@ from gearmj.analytic.description.params import GearParams
 from gearmj.analytic.errors import InputError
 from gearmj.analytic.excitation.spectra import ErrorSpectrum
 from gearmj.analytic.lptv.meshstiffness import mesh_frequency_hz
+from gearmj.analytic.lti.outputs import OutputMap
 from gearmj.analytic.lti.system import LinearSystem
 
 from gearmj.model.template import GearModel, Integrator
@@ -81,7 +82,8 @@ from gearmj.sim.runner import Executor, run_plans
 from gearmj.sim.runs import LoadedRun
 from gearmj.sim.strategies import compiled_model
 
-__all__ = ["LoadedConfig", "LoadedRun", "run_loaded", "plan_loaded", "static_equilibrium"]
+__all__ = ["LoadedConfig", "LoadedRun", "run_loaded", "plan_loaded", "static_equilibrium",
+           "plan_bias"]
 
 
 def static_equilibrium(system: LinearSystem, force: NDArray) -> tuple[NDArray, NDArray]:
@@ -106,7 +108,8 @@ def static_equilibrium(system: LinearSystem, force: NDArray) -> tuple[NDArray, N
 def plan_loaded(spectrum: ErrorSpectrum, mc_config: MonteCarloConfig,
                 loaded_config: LoadedConfig, *, params: GearParams | None = None,
                 control_variate: bool = True,
-                integrator_bias: LoadedBias | None = None) -> EnsemblePlan:
+                integrator_bias: LoadedBias | None = None,
+                outputs: OutputMap | None = None) -> EnsemblePlan:
     """Check the loaded-run inputs and resolve them into a plan for :func:`gearmj.sim.kernel.simulate_group`.
 
     ``k_t`` of ``params`` becomes the stiffness mean (and ``c_t`` the damping of
@@ -114,6 +117,9 @@ def plan_loaded(spectrum: ErrorSpectrum, mc_config: MonteCarloConfig,
     With ``control_variate`` each group also computes its rollouts' controls
     (:mod:`gearmj.sim.control_variate`).  ``integrator_bias``, when given, is the prediction
     already made for this step (by the step choice); otherwise it is computed here.
+    ``outputs`` (the bearing and mesh forces of the model at the stiffness mean,
+    :func:`gearmj.analytic.lti.outputs.pair_force_outputs`) stream beside the DOFs, each
+    mesh force by its own law at the state's time (:class:`gearmj.sim.streams.LoadedOutputStream`).
 
     Raises
     ------
@@ -177,7 +183,27 @@ def plan_loaded(spectrum: ErrorSpectrum, mc_config: MonteCarloConfig,
     except InputError:  # no whole orbit of steps within reach: nothing to predict from
         bias = None
     return EnsemblePlan(spectrum, cfg, params, force, dofs, n_steps, first_kept, block, setup,
-                        integrator_bias=bias)
+                        integrator_bias=bias, outputs=outputs)
+
+
+def plan_bias(plan: EnsemblePlan, *, kept: bool) -> LoadedBias | None:
+    """The predicted bias of every DOF and output of a loaded plan of the one-mesh model.
+
+    With ``kept`` the periodic part is that of the run's kept window (steps ``first_kept``
+    to ``n_steps``), as :func:`gearmj.sim.loadedmeshes.plan_loaded_meshes` predicts it;
+    without, that of the whole discrete orbit, as :func:`plan_loaded` does.  ``None`` where
+    no whole orbit of steps is within reach.
+    """
+    cfg, ls = plan.config, plan.loaded
+    gm, system = compiled_model(plan.params, cfg.timestep_s, cfg.integrator, False)
+    try:
+        return predict_loaded_bias(
+            system, list(ls.stiffness), ls.mesh_frequency_hz, ls.static_force, plan.spectrum,
+            cfg.integrator, cfg.timestep_s, outputs=plan.outputs,
+            kept=(plan.first_kept, plan.n_steps) if kept else None,
+            implicit_damping=implicit_damping(gm, system, cfg.integrator))
+    except InputError:  # no whole orbit of steps within reach
+        return None
 
 
 def run_loaded(spectrum: ErrorSpectrum, mc_config: MonteCarloConfig,

@@ -180,13 +180,17 @@ def loaded_run(plan: EnsemblePlan, parts: Sequence[GroupResult], stats: RolloutS
     ls = plan.loaded
     peaks, accel, method, cv_x, cv_m = _joined(plan, parts, stats)
     lost_all = np.concatenate([p.contact_loss for p in parts])
+    forces, force_stats = (), None
+    if plan.outputs is not None:
+        forces = plan.outputs.names
+        force_stats = RolloutStats.concatenate([p.output_stats for p in parts])
     return LoadedRun(
         plan.config, stats, plan.dofs, plan.n_steps, elapsed_s, completed, interrupted,
         trace_t_s, trace, ls.config, plan.params, ls.static_deflection,
         ls.static_mesh_deflection_m, ls.load_torque_nm,
         ls.mesh_frequency_hz, float(lost_all.mean()), lost_all, peaks,
         ls.expected_acceleration_rad_s2, accel, method, cv_x, cv_m,
-        integrator_bias=plan.integrator_bias)
+        integrator_bias=plan.integrator_bias, forces=forces, force_stats=force_stats)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

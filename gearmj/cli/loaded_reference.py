@@ -1,0 +1,104 @@
+"""The LPTV reference of a loaded Monte Carlo: every output's SD, bias and ``z``, any model.
+
+``gearmj mc`` with a time-varying mesh, torques or backlash compares its rollouts with the LPTV
+method of the same case (:func:`gearmj.cli.loaded_setup.loaded_case`, the packaged pair's and
+a train's alike): :func:`reference_keys` adds, for every DOF and every bearing and mesh force,
+the LPTV ``sd``, the predicted integrator bias and the ``z`` of the MC's SD against it, and
+each mesh's stiffness and static force.  The bias of the ``z`` is the prediction over the
+run's kept window (:func:`gearmj.sim.periodicbias.predict_loaded_bias` with ``kept``) plus the
+random part's window share (:func:`window_share`).
+"""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ["ROUNDOFF_SCATTER", "reference_keys", "sd_z", "window_share"]
+
+
+#: relative scatter between rollouts below which they count as one orbit (round-off)
+ROUNDOFF_SCATTER = 1e-9
+
+
+def sd_z(value: float, ci95: tuple[float, float], reference: float, bias: float) -> float:
+    """``z`` of an SD against ``reference`` widened by its predicted relative variance bias.
+
+    NaN without an interval (a single rollout), and where the rollouts do not scatter beyond
+    round-off (no random error: every rollout is the same orbit, so a ``z`` would divide a
+    deterministic difference by round-off).  The standard error is read off the 95 %
+    interval, ``(hi - lo) / (2 x 1.96)``; the reference becomes ``reference sqrt(1 + bias)``,
+    what the integrator is predicted to give.
+    """
+    if ci95 is None or ci95[0] is None or ci95[1] is None:
+        return float("nan")  # one rollout: no interval
+    se = (ci95[1] - ci95[0]) / (2.0 * 1.959963984540054)
+    ref = reference * math.sqrt(max(1.0 + bias, 0.0))
+    if not se > ROUNDOFF_SCATTER * max(abs(value), abs(ref)):
+        return float("nan")
+    return float((value - ref) / se)
+
+
+def window_share(run, bias) -> dict[str, float]:
+    """Per DOF, the relative shift of the run's expected variance by its finite window's
+    random part: a window's variance about its own mean misses the slow random motion.
+
+    The exact expectation of each rollout's control (the constant-stiffness response's
+    window variance, :mod:`gearmj.sim.control_variate`) against its stationary value (the
+    random variance of ``bias``), weighted by the random share of the variance.  Empty
+    without controls or a prediction.
+    """
+    if bias is None or getattr(run, "control_expected", None) is None:
+        return {}
+    out = {}
+    for i, d in enumerate(run.dofs):
+        j = bias.dofs.index(d)
+        v_r, v_p = float(bias.random_variance[j]), float(bias.periodic_variance[j])
+        if v_r > 0:
+            m = float(run.control_expected[:, i].mean())
+            out[d] = (m / v_r - 1.0) * v_r / (v_r + v_p)
+    return out
+
+
+def reference_keys(data: dict, run, case, ref, bias, *, gapped: bool) -> dict:
+    """The reference keys of a loaded run's JSON ``data`` (``run.to_json()``).
+
+    Parameters
+    ----------
+    data : dict
+        The run's JSON (its ``sd``, ``sd_ci95``, ``force_sd`` and ``force_sd_ci95``).
+    run : LoadedRun or LoadedMeshesRun
+        The run (DOFs, forces, controls).
+    case : LoadedCase
+        The model's loaded case (meshes, stiffness, operating point).
+    ref : LptvResponse
+        The LPTV method of ``case``.
+    bias : LoadedBias or None
+        The predicted bias of every output over the run's kept window (None: not predicted).
+    gapped : bool
+        Whether a mesh has backlash (the LPTV method is then the linear mesh's).
+
+    Returns
+    -------
+    dict
+        ``lptv_sd``, ``lptv_reference``, ``window_bias_random``, ``z_sd`` (with its note),
+        ``meshes``, ``dofs`` and ``forces``.
+    """
+    lptv_sd = {**dict(zip(ref.dofs, map(float, ref.sd))),
+               **dict(zip(ref.force_names, map(float, ref.force_sd)))}
+    relative = dict(zip(bias.dofs, map(float, bias.relative))) if bias is not None else {}
+    window = window_share(run, bias)
+    sd = {**data["sd"], **data.get("force_sd", {})}
+    ci = {**data["sd_ci95"], **data.get("force_sd_ci95", {})}
+    outputs = list(run.dofs) + list(run.forces)
+    return {
+        "lptv_sd": lptv_sd,
+        "lptv_reference": ("LPTV method, linear mesh (no backlash)" if gapped
+                           else "LPTV method"),
+        "window_bias_random": window or None,
+        "z_sd": {o: sd_z(sd[o], ci[o], lptv_sd[o], relative.get(o, 0.0) + window.get(o, 0.0))
+                 for o in outputs if o in sd and o in ci},
+        "z_sd_note": ("(MC sd - LPTV sd sqrt(1 + bias + window_bias_random)) / standard "
+                      "error read off the 95 % interval; bias: the prediction over the kept "
+                      "window"),
+        "meshes": case.meshes_json(dict(zip(ref.force_names, map(float, ref.force_mean)))),
+        "dofs": list(run.dofs), "forces": list(run.forces)}
