@@ -163,11 +163,13 @@ def test_cli_chooses_the_step_says_so_and_reports_every_dofs_bias(capsys):
     js = json.loads(captured.out)
     assert "297 steps per mesh period" in captured.err and "within 0.001" in captured.err
     assert js["timestep"] == pytest.approx(1.0 / (870.0 * 297), rel=1e-12)
-    assert set(js["integrator_bias"]) == set(js["dofs"])
-    assert max(abs(v) for v in js["integrator_bias"].values()) <= 1e-3
+    # every DOF within the bound (the step is chosen on the DOFs); the forces' bias beside
+    bias = js["integrator_bias"]
+    assert set(bias) == set(js["dofs"]) | set(js["forces"])
+    assert max(abs(bias[d]) for d in js["dofs"]) <= 1e-3
     parts = js["integrator_bias_parts"]
     assert parts["orbit_steps"] == 297 and parts["orbit_mesh_periods"] == 1
-    assert parts["combined"] == js["integrator_bias"]
+    assert parts["combined"] == {d: bias[d] for d in js["dofs"]}
 
 
 @pytest.mark.parametrize("extra, match", [

@@ -23,6 +23,8 @@ PAIR = str(ROOT / "examples" / "paper_pair.toml")
 #: Eq. 11's DOF names of the packaged pair -> the names of paper_pair.toml's model
 NAMES = {"y1": "y_g1", "y2": "y_g2", "theta_1": "theta_g1", "theta_2": "theta_g2",
          "theta_m": "theta_motor", "theta_b": "theta_load"}
+#: the packaged pair's forces -> paper_pair.toml's
+FORCES = {"F_bearing_1": "F_bearing_g1", "F_bearing_2": "F_bearing_g2", "F_mesh": "F_mesh_0"}
 CHECK = ["--class", "7", "--confirm", "7", "--confirm", "9", "--rollouts", "2",
          "--duration", "0.05", "--seed", "5", "--json"]
 
@@ -58,10 +60,14 @@ def test_the_pair_as_a_train_confirms_with_the_pairs_numbers(checks):
             assert t["analytic_rms"][n] == pytest.approx(p["analytic_rms"][d], rel=1e-9)
             assert t["mc_rms"][n] == pytest.approx(p["mc_rms"][d], rel=1e-12), (p["class"], d)
             assert t["mc_rms_ci95"][n] == pytest.approx(p["mc_rms_ci95"][d], rel=1e-12)
-        # the train also checks its bearing and mesh forces; the pair's table has none
-        assert set(p["mc_rms"]) == set(NAMES)
-        assert {"F_mesh_0", "F_bearing_g1", "F_bearing_g2"} <= set(t["mc_rms"])
-        assert set(t["z_mean_square"]) == set(t["mc_rms"]) == set(t["analytic_rms"])
+        # both check every bearing and mesh force as well, with the same figures
+        assert set(p["mc_rms"]) == set(NAMES) | set(FORCES)
+        assert set(t["mc_rms"]) == set(NAMES.values()) | set(FORCES.values())
+        for f, n in FORCES.items():
+            assert t["analytic_rms"][n] == pytest.approx(p["analytic_rms"][f], rel=1e-9)
+            assert t["mc_rms"][n] == pytest.approx(p["mc_rms"][f], rel=1e-12), (p["class"], f)
+        for c in (p, t):
+            assert set(c["z_mean_square"]) == set(c["mc_rms"]) == set(c["analytic_rms"])
 
 
 def test_the_check_is_the_pairs_monte_carlo_at_the_class_sd(checks, capsys):
