@@ -23,6 +23,7 @@ from gearmj.analytic.lti.meansquare import mean_square
 from gearmj.analytic.lti.system import eq11_system
 from gearmj.model.template import Integrator
 from gearmj.sim import intervals as iv
+from gearmj.sim.formlaw import QuadraticFormLaw
 from gearmj.sim.ensemble import MonteCarloConfig, realisation
 
 SPEC = band_limited_white(0.0, 12000.0, sd_m=1e-6)
@@ -86,7 +87,7 @@ def test_law_cdf_agrees_with_adaptive_gil_pelaez(spread):
     n = 40 if spread > 1 else 400
     lam = rng.exponential(size=n) ** spread
     nu = np.full(n, 2.0)
-    law = iv._Law(lam, nu)
+    law = QuadraticFormLaw(lam, nu)
     for p in (0.025, 0.5, 0.975):
         q = law.quantile(p)
         assert law.cdf(q) == pytest.approx(p, abs=1e-12)

@@ -218,7 +218,11 @@ def _ensemble_described(args: argparse.Namespace, bar_for) -> int:
         run = run_train_ensemble(choice.train, spectra, config, progress=bar_for(config),
                                  executor=executor)
     result = summarise(run, analytic_rms=dict(zip(analytic.dofs, map(float, analytic.rms))),
-                       analytic_force_rms=dict(zip(forces.names, map(float, forces.rms))))
+                       analytic_force_rms=dict(zip(forces.names, map(float, forces.rms))),
+                       forms=stationary_forms(choice.system, spectra, run,
+                                              outputs=choice.forces))
+    for line in result.interval_warnings:
+        print(f"gearmj: warning: {line}", file=sys.stderr)
     keep_and_write(run, result, requested=config.rollouts, out_dir=args.out)
     if args.json:
         data = result.to_json()

@@ -20,10 +20,22 @@ output ``y`` with FRF ``G`` is
     X_r = sum_k |G(w_k)|^2 |A_k|^2 / 2 = sum_k lam_rk chi2_2,   lam_rk = |G(w_rk)|^2 S(w_rk) dw,
 
 a generalised chi-square (the law of :mod:`gearmj.analytic.population.gchisq`, whose
-CDF is evaluated here on the real line: see :func:`_cdf`).  Neglected: the
+CDF is evaluated here on the real line: :mod:`gearmj.sim.formlaw`).  Neglected: the
 sum-frequency terms ``Re A_k A_l exp(i (w_k + w_l) t)``, which have zero mean, are
 uncorrelated with the sum above and are of relative size ``1 / (2 pi (k + l))``; the coverage
 test simulates the sampled sequences exactly (FFT), terms included.
+
+Several meshes.  Every mesh of a rollout puts its lines on the first mesh's grid
+(:func:`gearmj.sim.streams.mesh_realisations`) with its own independent amplitudes
+``A_mk``, so line ``k`` of an output carries ``sum_m G_m(w_k) A_mk``, again circular
+Gaussian, and
+
+    X_r = sum_k |sum_m G_m(w_k) A_mk|^2 / 2 = sum_k lam_rk chi2_2,
+    lam_rk = sum_m |G_m(w_rk)|^2 S_m(w_rk) dw
+
+(:func:`mesh_line_weights`; bins that only some meshes' bands touch take only those).
+Averaged over ``u`` each mesh's grid is uniform and the cross terms between meshes have
+zero mean, so the ensemble mean square stays exactly the analytic one.
 
 The pivot
 ---------
@@ -38,9 +50,8 @@ Per rollout the ``top`` largest weights are kept exactly and the rest are lumped
 chi-square with the same mean and variance (Satterthwaite); the rest carry a few per cent of
 the variance, where the central limit theorem already holds.
 
-Elsewhere (windows not of whole periods, loaded or multi-mesh runs, interrupted runs)
-Student's t is used, with a warning when its skew error is not small: see
-:func:`gearmj.sim.stats.t_skew_warning`.
+Elsewhere (windows not of whole periods, loaded runs, interrupted runs) Student's t is used,
+with a warning when its skew error is not small: see :func:`gearmj.sim.stats.t_skew_warning`.
 """
 
 from __future__ import annotations
@@ -48,22 +59,24 @@ from __future__ import annotations
 import dataclasses
 import enum
 import functools
+from collections.abc import Sequence
 from typing import Callable
 
 import numpy as np
 from numpy.typing import NDArray
 
+from gearmj.analytic.errors import InputError
 from gearmj.analytic.excitation.spectra import ErrorSpectrum
 from gearmj.analytic.lti.frf import frequency_response, pole_residue_of
 from gearmj.analytic.lti.outputs import OutputMap, output_frequency_response
 from gearmj.analytic.lti.system import LinearSystem
-from gearmj.analytic.population.gchisq import GilPelaez
+from gearmj.sim.formlaw import QuadraticFormLaw, QuadraticFormLaws
 from gearmj.sim.plan import MonteCarloRun
-from gearmj.sim.signals import period_samples
-from gearmj.sim.streams import realisation
+from gearmj.sim.signals import ErrorSignal, period_samples
+from gearmj.sim.streams import mesh_realisations, realisation
 
 __all__ = ["IntervalMethod", "RolloutForms", "RunForms", "rollout_forms", "stationary_forms",
-           "modal_frf", "whole_periods",
+           "mesh_line_weights", "modal_frf", "whole_periods",
            "pivot_interval", "pivot_z", "scale_pivot"]
 
 class IntervalMethod(enum.Enum):
@@ -95,9 +108,9 @@ class RolloutForms:
     effective_dof: NDArray[np.float64]
 
     @functools.cached_property
-    def laws(self) -> "_Laws":
+    def laws(self) -> QuadraticFormLaws:
         """The CDF of each output's ``Q``, built on first use (``laws[i]``)."""
-        return _Laws(self.lam, self.nu)
+        return QuadraticFormLaws(self.lam, self.nu)
 
 
 def _lump(lam: NDArray, top: int) -> tuple[NDArray, NDArray, NDArray]:
@@ -196,16 +209,66 @@ class RunForms:
     reason: str
 
 
-def stationary_forms(system: LinearSystem, spectrum: ErrorSpectrum, run: MonteCarloRun, *,
+def mesh_line_weights(signals: Sequence[ErrorSignal], spectra: Sequence[ErrorSpectrum],
+                      responses: Sequence[Callable[[NDArray], NDArray]]) -> NDArray[np.float64]:
+    """The weights of one rollout's mean square when every mesh's lines share one grid.
+
+    Mesh ``m``'s lines sit at ``w_k = (k + u) dw`` with the same ``u`` and ``dw`` for every
+    mesh (:func:`gearmj.sim.streams.mesh_realisations`), so an output's line ``k`` carries
+    ``sum_m G_m(w_k) A_mk``: circular Gaussian (independent meshes) with
+    ``E |.|^2 = 4 sum_m |G_m(w_k)|^2 S_m(w_k) dw``.  Its time-averaged square over whole
+    periods is one chi-square with 2 dof of weight ``lam_k = sum_m |G_m(w_k)|^2 S_m(w_k) dw``.
+
+    Parameters
+    ----------
+    signals : sequence of ErrorSignal
+        The rollout's signal of every mesh (one shift and one bin width for all).
+    spectra : sequence of ErrorSpectrum
+        The spectrum each signal was drawn from (two-sided per rad/s).
+    responses : sequence of callable
+        ``responses[m](w)``: the FRF of every output to mesh ``m``'s error, shape (nw, nout)
+        [unit per m].
+
+    Returns
+    -------
+    ndarray, shape (K, nout)
+        ``lam_k`` of every bin that holds a line of some mesh [unit^2], by increasing ``k``.
+
+    Raises
+    ------
+    ValueError
+        When the signals do not share one line grid (their lines would not be orthogonal).
+    """
+    u, dw = signals[0].shift, signals[0].dw_rad_s
+    if any(s.shift != u or s.dw_rad_s != dw for s in signals):
+        raise ValueError("the meshes' lines are not on one grid (different shifts or bins)")
+    ks = [np.rint(s.line_omega_rad_s / dw - u).astype(np.int64) for s in signals]
+    bins = np.unique(np.concatenate(ks))
+    lam = None
+    for k, sig, spec, frf in zip(ks, signals, spectra, responses):
+        w = sig.line_omega_rad_s
+        if w.size == 0:
+            continue
+        part = np.abs(frf(w)) ** 2 * (spec.S(w) * dw)[:, None]
+        if lam is None:
+            lam = np.zeros((bins.size, part.shape[1]))
+        lam[np.searchsorted(bins, k)] += part   # a mesh holds each bin once
+    return lam
+
+
+def stationary_forms(system: LinearSystem,
+                     spectrum: ErrorSpectrum | Sequence[ErrorSpectrum], run: MonteCarloRun, *,
                      outputs: OutputMap | None = None) -> RunForms:
-    """The laws of the ensemble mean squares of a one-mesh stationary run's DOFs and forces.
+    """The laws of the ensemble mean squares of a stationary run's DOFs and forces.
 
     Parameters
     ----------
     system : LinearSystem
-        The model the run simulated (its DOFs include the run's, by name).
-    spectrum : ErrorSpectrum
-        The error spectrum the run drew its realisations from.
+        The model the run simulated (its DOFs include the run's, by name), any mesh count.
+    spectrum : ErrorSpectrum or sequence of ErrorSpectrum
+        The error spectrum the pair's run drew its realisations from
+        (:func:`gearmj.sim.streams.realisation`), or one spectrum per mesh for a train's run
+        (:func:`gearmj.sim.streams.mesh_realisations`, every mesh on the first mesh's grid).
     run : MonteCarloRun
         The finished run (its configuration and seed regenerate each rollout's line grid).
     outputs : OutputMap, optional
@@ -214,93 +277,69 @@ def stationary_forms(system: LinearSystem, spectrum: ErrorSpectrum, run: MonteCa
     Returns
     -------
     RunForms
+
+    Raises
+    ------
+    InputError
+        When the number of spectra is not the model's number of meshes.
     """
     if run.interrupted or run.completed != run.config.rollouts:
         return RunForms(None, None, "the run was interrupted")
     if not whole_periods(run):
         return RunForms(None, None, "the kept window is not a whole number of signal periods: "
                         f"{run.stats.samples} samples, period {run.config.period_s:g} s")
-    if system.n_mesh != 1:
-        return RunForms(None, None, "the model has several meshes")
-    cols = [system.dofs.index(d) for d in run.dofs]
-    frf = modal_frf(system)
-    cache: dict[int, tuple[NDArray, NDArray]] = {}
+    cfg = run.config
+    if isinstance(spectrum, Sequence):
+        spectra = tuple(spectrum)
+        if len(spectra) != system.n_mesh:
+            raise InputError(f"{len(spectra)} error spectra for a model with "
+                             f"{system.n_mesh} meshes")
 
-    def grid(r: int) -> tuple[NDArray, NDArray]:
+        def signals(r: int) -> tuple[ErrorSignal, ...]:
+            return mesh_realisations(spectra, seed=cfg.seed, index=r,
+                                     timestep_s=cfg.timestep_s, period_s=cfg.period_s)
+    else:
+        if system.n_mesh != 1:
+            raise InputError(f"one error spectrum for a model with {system.n_mesh} meshes: "
+                             "give one per mesh")
+        spectra = (spectrum,)
+
+        def signals(r: int) -> tuple[ErrorSignal, ...]:
+            return (realisation(spectrum, cfg, r),)
+
+    cols = [system.dofs.index(d) for d in run.dofs]
+    meshes = range(system.n_mesh)
+    dof_frf = [_columns(modal_frf(system.for_mesh(m)), cols) for m in meshes]
+    force_frf = [functools.partial(output_frequency_response, system, outputs, mesh=m)
+                 for m in meshes]
+    cache: dict[int, tuple[ErrorSignal, ...]] = {}
+
+    def drawn(r: int) -> tuple[ErrorSignal, ...]:
         if r not in cache:
             cache.clear()
-            sig = realisation(spectrum, run.config, r)
-            w = sig.line_omega_rad_s
-            cache[r] = w, spectrum.S(w) * sig.dw_rad_s
+            cache[r] = signals(r)
         return cache[r]
 
-    def dof_weights(r: int) -> NDArray:
-        w, sdw = grid(r)
-        H = frf(w)[:, cols]
-        return np.abs(H) ** 2 * sdw[:, None]
-
-    def force_weights(r: int) -> NDArray:
-        w, sdw = grid(r)
-        G = output_frequency_response(system, outputs, w, mesh=0)
-        return np.abs(G) ** 2 * sdw[:, None]
+    def weights(responses) -> Callable[[int], NDArray]:
+        if len(spectra) == 1:   # the pair's weights, line by line as drawn
+            def one(r: int) -> NDArray:
+                (sig,) = drawn(r)
+                w = sig.line_omega_rad_s
+                return np.abs(responses[0](w)) ** 2 * (spectra[0].S(w) * sig.dw_rad_s)[:, None]
+            return one
+        return lambda r: mesh_line_weights(drawn(r), spectra, responses)
 
     R = run.completed
-    dof = rollout_forms(run.dofs, dof_weights, R)
+    dof = rollout_forms(run.dofs, weights(dof_frf), R)
     force = None
     if outputs is not None and run.forces and tuple(outputs.names) == tuple(run.forces):
-        force = rollout_forms(tuple(outputs.names), force_weights, R)
+        force = rollout_forms(tuple(outputs.names), weights(force_frf), R)
     return RunForms(dof, force, "")
 
 
-class _Laws:
-    """``laws[i]``: the :class:`_Law` of output ``i``, built when first asked for."""
-
-    def __init__(self, lam: NDArray, nu: NDArray) -> None:
-        self._lam, self._nu, self._built = lam, nu, {}
-
-    def __getitem__(self, i: int) -> "_Law":
-        if i not in self._built:
-            self._built[i] = _Law(self._lam[i], self._nu)
-        return self._built[i]
-
-    def __len__(self) -> int:
-        return self._lam.shape[0]
-
-    def __iter__(self):
-        return (self[i] for i in range(len(self)))
-
-
-class _Law:
-    """CDF and quantiles of one ``Q = sum lam chi2(nu)`` on the real line.
-
-    The Gil-Pelaez midpoint rule of :class:`gearmj.analytic.population.gchisq.GilPelaez`
-    (within 4e-12 of the exact CDF for ``0 <= x <= mean + 40 sd``), set up once so that
-    every ``x`` then costs one short sum.  Unlike a Talbot contour it stays accurate when the
-    form is concentrated (many degrees of freedom) and its CDF is nearly a step.
-    """
-
-    def __init__(self, lam: NDArray, nu: NDArray) -> None:
-        keep = lam > 0
-        lam, nu = np.asarray(lam[keep], float), np.asarray(nu[keep], float)
-        self.mean = float(lam @ nu)
-        self.sd = float(np.sqrt(2.0 * (lam ** 2) @ nu))
-        # valid up to the top of the quantile bracket (and beyond, to its Chernoff point)
-        self._gp = GilPelaez(lam[None, :], nu, np.array([self.mean + 40.0 * self.sd]))
-        self._quantiles: dict[float, float] = {}   # each p solved once (mean square, RMS, SD)
-
-    def cdf(self, x: float) -> float:
-        """``P(Q <= x)``."""
-        return float(self._gp.cdf(np.array([float(x)]))[0])
-
-    def quantile(self, p: float) -> float:
-        """The ``p``-quantile (Brent's method on :meth:`cdf`)."""
-        from scipy.optimize import brentq
-
-        if p not in self._quantiles:
-            lo, hi = max(self.mean - 8.0 * self.sd, 0.0), self.mean + 39.0 * self.sd
-            self._quantiles[p] = brentq(lambda x: self.cdf(x) - p, lo, hi,
-                                        xtol=1e-13 * self.mean, rtol=1e-12)
-        return self._quantiles[p]
+def _columns(frf: Callable[[NDArray], NDArray], cols: list[int]) -> Callable[[NDArray], NDArray]:
+    """``w -> frf(w)[:, cols]``."""
+    return lambda w: frf(w)[:, cols]
 
 
 def pivot_interval(forms: RolloutForms, value: NDArray, *,
@@ -370,7 +409,7 @@ def scale_pivot(lam: NDArray, nu: NDArray, mean_squares: NDArray, *,
     x = np.asarray(mean_squares, float)
     lam, nu = np.asarray(lam, float), np.asarray(nu, float)
     e0 = float(lam @ nu)
-    law = _Law(lam / (x.size * e0), nu * x.size)
+    law = QuadraticFormLaw(lam / (x.size * e0), nu * x.size)
     a = 0.5 * (1.0 - level)
     ratio = float(x.mean()) / e0
     return (ratio / law.quantile(1.0 - a), ratio / law.quantile(a),

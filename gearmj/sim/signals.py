@@ -19,6 +19,12 @@ Properties that the tests check:
   variance and would make the Monte Carlo interval look tighter than it is.
 * ``e'`` is exact (frequency domain), not a finite difference.
 
+Several meshes (:func:`gearmj.sim.streams.mesh_realisations`): the first mesh draws ``u`` as
+above and every other mesh is given it (``shift=``), drawing only its own amplitudes, so all
+meshes of a rollout put their lines on one grid ``(k + u) dw``.  Averaged over ``u`` each
+mesh's grid is still uniform, so the properties above hold mesh by mesh, and the amplitudes
+of different meshes stay independent.
+
 Evaluation: ``sum_k A_k exp(i k dw t)`` is periodic in ``T_p`` and is computed for all ``N``
 sample times of one period by a single inverse FFT; the factor ``exp(i u dw t)`` is applied
 per sample.  Memory is therefore ``O(N)`` per live rollout, independent of the simulated
@@ -94,7 +100,8 @@ class ErrorSignal:
 
 
 def synthesise(spectrum: ErrorSpectrum, *, timestep_s: float, period_s: float,
-               rng: np.random.Generator, offset: float = 0.5) -> ErrorSignal:
+               rng: np.random.Generator, offset: float = 0.5,
+               shift: float | None = None) -> ErrorSignal:
     """Draw one realisation of the error for ``spectrum``.
 
     Parameters
@@ -109,6 +116,15 @@ def synthesise(spectrum: ErrorSpectrum, *, timestep_s: float, period_s: float,
         The rollout's own stream.
     offset : float
         Position of the samples within a step (0.5 = midpoint).
+    shift : float, optional
+        The line offset ``u`` in bins, ``0 <= u < 1``, when another signal of the same rollout
+        has drawn it (a train's meshes share one line grid); ``rng`` then draws only the
+        amplitudes.  By default ``u`` is the first number drawn from ``rng``.
+
+    Raises
+    ------
+    InputError
+        For a band above the Nyquist frequency, or ``shift`` outside ``[0, 1)``.
     """
     n = period_samples(timestep_s, period_s)
     dw = 2 * np.pi / (n * timestep_s)
@@ -117,7 +133,12 @@ def synthesise(spectrum: ErrorSpectrum, *, timestep_s: float, period_s: float,
         raise InputError(f"error band up to {hi / 2 / np.pi:g} Hz exceeds the Nyquist "
                          f"frequency {0.5 / timestep_s:g} Hz of the timestep")
     k = np.arange(int(np.floor(lo / dw)), int(np.ceil(hi / dw)))
-    u = rng.uniform()
+    if shift is None:
+        u = rng.uniform()
+    elif 0.0 <= shift < 1.0:
+        u = float(shift)
+    else:
+        raise InputError(f"line shift {shift!r} is outside [0, 1) bins")
     z = rng.standard_normal((k.size, 2))
     w = (k + u) * dw
     amp = np.sqrt(2.0 * spectrum.S(w) * dw) * (z[:, 0] + 1j * z[:, 1])

@@ -3,7 +3,8 @@
 * :func:`realisation`: the error signal of one rollout of a one-mesh plan, drawn from its own
   stream ``SeedSequence(seed).spawn(R)[i]``; :func:`mesh_realisations`: one stream per mesh
   (:func:`gearmj.sim.meshforces.mesh_seed_sequences`), which with one mesh is the rollout's
-  own, so a one-mesh train draws exactly the pair's numbers.
+  own, so a one-mesh train draws exactly the pair's numbers; all meshes of a rollout share
+  the first mesh's line shift (one line grid).
 * :func:`mesh_signals` picks the right one for a plan and a block of rollouts;
   :func:`sample_errors` samples them over a chunk of steps.
 * :func:`stationary_state`: the steady state of the sum over meshes (a stationary start).
@@ -54,13 +55,23 @@ def realisation(spectrum: ErrorSpectrum, config: MonteCarloConfig, index: int) -
 
 def mesh_realisations(spectra: Sequence[ErrorSpectrum], *, seed: int, index: int,
                       timestep_s: float, period_s: float) -> tuple[ErrorSignal, ...]:
-    """The error signal of every mesh of rollout ``index`` (one stream per mesh).
+    """The error signal of every mesh of rollout ``index``, all on one line grid.
 
-    With one mesh this is :func:`realisation` exactly.
+    Mesh ``m`` draws its amplitudes from its own stream
+    (:func:`gearmj.sim.meshforces.mesh_seed_sequences`); the line shift ``u`` is the first
+    mesh's, drawn from its stream as :func:`gearmj.sim.signals.synthesise` draws it, and every
+    other mesh takes it (``shift=``).  The lines of all meshes then sit at ``(k + u) dw``, so
+    over whole signal periods a linear output's mean square is one chi-square with 2 dof per
+    bin (:func:`gearmj.sim.intervals.stationary_forms`); the amplitudes of different meshes
+    stay independent.  With one mesh this is :func:`realisation` exactly.
     """
     seqs = mesh_seed_sequences(seed, index, len(spectra))
-    return tuple(synthesise(s, timestep_s=timestep_s, period_s=period_s,
-                            rng=np.random.default_rng(q)) for s, q in zip(spectra, seqs))
+    first = synthesise(spectra[0], timestep_s=timestep_s, period_s=period_s,
+                       rng=np.random.default_rng(seqs[0]))
+    return (first,) + tuple(
+        synthesise(s, timestep_s=timestep_s, period_s=period_s,
+                   rng=np.random.default_rng(q), shift=first.shift)
+        for s, q in zip(spectra[1:], seqs[1:]))
 
 
 def at_offset(signal: ErrorSignal, offset: float) -> ErrorSignal:
