@@ -199,6 +199,8 @@ def test_analytic_against_the_stationary_mc(capsys, cache, model):
     ``z`` (the exact law of the ensemble mean square, the analytic value widened by the
     predicted integrator bias) lies within the two-sided 99 % normal limit."""
     ana, mc = run(capsys, cache, model, "analytic"), run(capsys, cache, model, "mc")
+    assert mc["ci_method"]["z_mean_square"] == mc["ci_method"]["z_force_mean_square"] \
+        == "quadratic_form"
     for d, v in ana["rms"].items():
         assert mc["analytic_rms"][d] == pytest.approx(v, rel=1e-12), d
         assert abs(mc["z_mean_square"][d]) <= Z99, (d, mc["z_mean_square"][d])
@@ -337,12 +339,9 @@ def _compare(a, b, path, out):
 
 #: the top-level JSON keys whose numbers still differ between the packaged pair and
 #: paper_pair.toml, as a ratchet (the set must shrink exactly when one is mended).  The
-#: stationary MC gives the same ensemble figures, but its intervals and z-scores come out
-#: differently on the two paths; the loaded runs of the packaged pair predict another
-#: integrator bias (and list no forces).
+#: loaded runs of the packaged pair predict another integrator bias (and list no forces).
+#: (The stationary MC's intervals and z now come from the same exact law on both paths.)
 KNOWN_PAIR_DIFF = {
-    "mc": {"rms_ci95", "sd_ci95", "force_rms_ci95", "force_sd_ci95", "z_mean_square",
-           "z_force_mean_square", "interval_warnings"},
     "loaded_mc": {"forces", "integrator_bias", "integrator_bias_parts"},
     "backlash_mc": {"forces", "integrator_bias", "integrator_bias_parts"},
 }
