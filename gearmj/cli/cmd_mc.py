@@ -188,7 +188,9 @@ def _ensemble_packaged(args: argparse.Namespace, measured: bool, bar_for) -> int
 def _ensemble_described(args: argparse.Namespace, bar_for) -> int:
     """The stationary ensemble of a ``--train`` description: the same JSON as the pair's plus
     ``dofs``, ``forces``, the force figures (named as in ``gearmj analytic --train FILE
-    --json``), each mesh's error and the file.
+    --json``), each mesh's error and the file.  The mean-square intervals and z-scores come
+    from the exact law of the ensemble mean square, as the pair's
+    (:func:`gearmj.sim.intervals.stationary_forms` with one spectrum per mesh).
 
     Raises
     ------

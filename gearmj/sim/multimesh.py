@@ -10,7 +10,9 @@ the worker compiles it (:func:`gearmj.sim.strategies.compiled_train`) and
 * Each mesh ``m`` of rollout ``i`` draws its error from its own stream
   (:func:`gearmj.sim.meshforces.mesh_seed_sequences`); with one mesh that is the rollout's own
   stream, so a one-mesh train draws exactly the pair's numbers
-  (:func:`gearmj.sim.streams.mesh_realisations`).
+  (:func:`gearmj.sim.streams.mesh_realisations`).  All meshes take the first mesh's line
+  shift, so their lines share one grid and the run's mean squares have the exact law of
+  :func:`gearmj.sim.intervals.stationary_forms` (one spectrum per mesh).
 * The errors of all meshes enter ``qfrc_applied`` as one summed force
   (:func:`gearmj.sim.meshforces.error_qfrc`).
 * A stationary start is the steady state of the sum over meshes
