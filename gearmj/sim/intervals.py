@@ -237,7 +237,8 @@ def mesh_line_weights(signals: Sequence[ErrorSignal], spectra: Sequence[ErrorSpe
     Raises
     ------
     ValueError
-        When the signals do not share one line grid (their lines would not be orthogonal).
+        When the signals do not share one line grid (their lines would not be orthogonal),
+        or none has a line.
     """
     u, dw = signals[0].shift, signals[0].dw_rad_s
     if any(s.shift != u or s.dw_rad_s != dw for s in signals):
@@ -253,6 +254,8 @@ def mesh_line_weights(signals: Sequence[ErrorSignal], spectra: Sequence[ErrorSpe
         if lam is None:
             lam = np.zeros((bins.size, part.shape[1]))
         lam[np.searchsorted(bins, k)] += part   # a mesh holds each bin once
+    if lam is None:
+        raise ValueError("no mesh has a line in its band")
     return lam
 
 
