@@ -138,8 +138,9 @@ def test_different_mesh_spectra_combine_bias_per_mesh(two_stage):
     scatters about the prediction with the random line powers: the pooled measurement must
     agree within 3.5 standard errors of that scatter between rollouts, plus 2 % of the
     prediction for the line grid's Riemann sum.  A wide band (0-2 kHz on the first mesh)
-    makes the bias large enough to measure.  Measured at seed 8: the pooled bias is
-    0.91-0.99 of the prediction on every DOF, within 1.3 standard errors.
+    makes the bias large enough to measure.  Measured at seed 8 (the meshes on one line
+    grid): the pooled bias is within 1.9 standard errors of the prediction on every DOF,
+    0.87-1.04 of it on all but theta_g1 (0.34, within 0.9 standard errors).
     """
     from gearmj.analytic.lti.frf import frequency_response
 
