@@ -7,7 +7,7 @@ downwards:
   statistics (``stats``), the integrator's limits and bias (``integrator``, ``bias``,
   ``periodicbias``, ``guards``), mesh forces (``meshforces``, ``backlash``), steady states
   and controls (``steady``, ``control_variate``), intervals and user-facing results
-  (``intervals``, ``results``);
+  (``formlaw``: the generalised chi-square's CDF; ``intervals``, ``results``);
 * the configurations (``config``) and the kernel's frozen data (``plan``: the picklable
   plan, a group's result, the raw run);
 * the kernel: error and output streams (``streams``), force strategies and the per-process
