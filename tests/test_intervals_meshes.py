@@ -204,6 +204,43 @@ def test_interval_covers_95_percent_for_two_meshes(train_case, draws):
     assert t_low > 2 * t_high, (t_low, t_high)
 
 
+def test_stationary_forms_of_a_train_run_are_the_one_grid_weights(train_case):
+    """A two-rollout train run: :func:`stationary_forms` with one spectrum per mesh is
+    :func:`rollout_forms` of the one-grid weights (DOFs and forces, each mesh's FRF by the
+    direct solve), and a spectrum count other than the mesh count is refused."""
+    from gearmj.analytic.errors import InputError
+    from gearmj.analytic.lti.frf import frequency_response
+    from gearmj.sim.multimesh import run_train_ensemble
+
+    train = load_train(EXAMPLES / "two_stage.toml")
+    system = train_system(train)
+    forces = train_force_outputs(train, system)
+    cfg = MonteCarloConfig(rollouts=2, duration_s=0.1, transient_s=0.0, seed=4)
+    run = run_train_ensemble(train, SPECTRA, cfg)
+    got = iv.stationary_forms(system, SPECTRA, run, outputs=forces)
+    assert got.reason == "" and got.dofs is not None and got.forces is not None
+
+    def weights(r):
+        sigs = mesh_realisations(SPECTRA, seed=cfg.seed, index=r,
+                                 timestep_s=run.config.timestep_s, period_s=cfg.period_s)
+        return iv.mesh_line_weights(sigs, SPECTRA, [
+            lambda w, m=m: np.concatenate(
+                [frequency_response(system, w, mesh=m).H,
+                 output_frequency_response(system, forces, w, mesh=m)], axis=1)
+            for m in range(2)])
+
+    want = iv.rollout_forms(tuple(system.dofs) + forces.names, weights, 2)
+    n = system.n
+    for forms, rows in ((got.dofs, slice(0, n)), (got.forces, slice(n, None))):
+        # the run's DOF weights come from the modal FRF, these from the direct solve
+        np.testing.assert_allclose(forms.lam, iv.rollout_forms(
+            forms.names, lambda r: weights(r)[:, rows], 2).lam, rtol=1e-6)
+        np.testing.assert_allclose(forms.effective_dof, want.effective_dof[rows], rtol=1e-6)
+    for bad in ((WHITE,), WHITE):
+        with pytest.raises(InputError, match="meshes"):
+            iv.stationary_forms(system, bad, run, outputs=forces)
+
+
 def test_two_stage_cli_reports_the_exact_law_within_99_percent(capsys):
     """``gearmj mc --train two_stage.toml`` (4 x 0.2 s, seed 7): quadratic-form intervals and
     z for every DOF and force, each z within the two-sided 99 % limit 2.576 (measured: up to

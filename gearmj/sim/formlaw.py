@@ -16,7 +16,15 @@ __all__ = ["QuadraticFormLaw", "QuadraticFormLaws"]
 
 
 class QuadraticFormLaws:
-    """``laws[i]``: the :class:`QuadraticFormLaw` of output ``i``, built when first asked for."""
+    """``laws[i]``: the :class:`QuadraticFormLaw` of output ``i``, built when first asked for.
+
+    Parameters
+    ----------
+    lam : ndarray, shape (nout, W)
+        Each output's weights.
+    nu : ndarray, shape (W,)
+        Degrees of freedom of each column, shared by the outputs.
+    """
 
     def __init__(self, lam: NDArray, nu: NDArray) -> None:
         self._lam, self._nu, self._built = lam, nu, {}
@@ -40,6 +48,13 @@ class QuadraticFormLaw:
     (within 4e-12 of the exact CDF for ``0 <= x <= mean + 40 sd``), set up once so that
     every ``x`` then costs one short sum.  Unlike a Talbot contour it stays accurate when the
     form is concentrated (many degrees of freedom) and its CDF is nearly a step.
+
+    Parameters
+    ----------
+    lam : ndarray, shape (W,)
+        Weights, in the unit of ``Q`` (zero weights are dropped).
+    nu : ndarray, shape (W,)
+        Degrees of freedom of each weight.
     """
 
     def __init__(self, lam: NDArray, nu: NDArray) -> None:
