@@ -107,7 +107,7 @@ def test_rest_start_differs_from_stationary_by_the_free_response(two_stage, runs
     # the slowest mode is down by DECAY when the window opens and faster ones further, so
     # the free response's share is decay^2 (|x0| / rms)^2 at most; |x0| / rms < 3 for a
     # Gaussian state, hence the bound 10 decay^2
-    assert np.all(ms_free / ms_stat < 10 * DECAY ** 2)  # measured: at most 8.4e-7
+    assert np.all(ms_free / ms_stat < 10 * DECAY ** 2)  # measured: at most 3.0e-7
 
 
 def test_rest_and_stationary_mean_squares_agree(runs):
