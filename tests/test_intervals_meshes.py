@@ -24,6 +24,7 @@ import pytest
 from scipy import stats
 
 from gearmj.analytic.description.files import load_train
+from gearmj.analytic.errors import InputError
 from gearmj.analytic.excitation.spectra import band_limited_white, from_table
 from gearmj.analytic.lti.assembly import train_force_outputs, train_system
 from gearmj.analytic.lti.meansquare import mean_square
@@ -122,6 +123,10 @@ def test_meshes_share_the_first_meshs_grid_and_keep_their_own_amplitudes():
                        rng=np.random.default_rng(1), shift=(first.shift + 0.5) % 1.0)
     with pytest.raises(ValueError, match="one grid"):
         iv.mesh_line_weights((sigs[0], other), SPECTRA, [lambda w: w[:, None]] * 2)
+    for bad in (1.0, -0.1, float("nan")):
+        with pytest.raises(InputError, match="outside"):
+            synthesise(COLOURED, timestep_s=DT_S, period_s=DURATION_S,
+                       rng=np.random.default_rng(1), shift=bad)
 
 
 def test_pair_stream_is_todays_draw_bit_for_bit():
@@ -208,7 +213,6 @@ def test_stationary_forms_of_a_train_run_are_the_one_grid_weights(train_case):
     """A two-rollout train run: :func:`stationary_forms` with one spectrum per mesh is
     :func:`rollout_forms` of the one-grid weights (DOFs and forces, each mesh's FRF by the
     direct solve), and a spectrum count other than the mesh count is refused."""
-    from gearmj.analytic.errors import InputError
     from gearmj.analytic.lti.frf import frequency_response
     from gearmj.sim.multimesh import run_train_ensemble
 
