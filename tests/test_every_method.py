@@ -192,6 +192,8 @@ def test_analytic_against_the_stationary_mc(capsys, cache, model):
     ``z`` (the exact law of the ensemble mean square, the analytic value widened by the
     predicted integrator bias) lies within the two-sided 99 % normal limit."""
     ana, mc = run(capsys, cache, model, "analytic"), run(capsys, cache, model, "mc")
+    assert mc["ci_method"]["z_mean_square"] == mc["ci_method"]["z_force_mean_square"] \
+        == "quadratic_form"
     for d, v in ana["rms"].items():
         assert mc["analytic_rms"][d] == pytest.approx(v, rel=1e-12), d
         assert abs(mc["z_mean_square"][d]) <= Z99, (d, mc["z_mean_square"][d])
@@ -338,14 +340,12 @@ def _compare(a, b, path, out):
 
 #: the top-level JSON keys whose numbers still differ between the packaged pair and
 #: paper_pair.toml, as a ratchet (the set must shrink exactly when one is mended).  The
-#: stationary MC gives the same ensemble figures, but its intervals and z-scores come out
-#: differently on the two paths.  The loaded runs of the packaged pair keep the integrator
-#: bias of the DOFs they printed before (the whole periodic orbit's); the train's prediction
-#: is over the kept window, which the pair reports apart (``integrator_bias_window``: the
-#: two add up to the train's, checked below) and its ``z_sd`` includes.
+#: loaded runs of the packaged pair keep the integrator bias of the DOFs they printed before
+#: (the whole periodic orbit's); the train's prediction is over the kept window, which the
+#: pair reports apart (``integrator_bias_window``: the two add up to the train's, checked
+#: below) and its ``z_sd`` includes.  (The stationary MC's intervals and z come from the
+#: same exact law on both paths.)
 KNOWN_PAIR_DIFF = {
-    "mc": {"rms_ci95", "sd_ci95", "force_rms_ci95", "force_sd_ci95", "z_mean_square",
-           "z_force_mean_square", "interval_warnings"},
     "loaded_mc": {"integrator_bias", "integrator_bias_parts"},
     "backlash_mc": {"integrator_bias", "integrator_bias_parts"},
 }

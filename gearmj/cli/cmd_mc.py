@@ -188,7 +188,9 @@ def _ensemble_packaged(args: argparse.Namespace, measured: bool, bar_for) -> int
 def _ensemble_described(args: argparse.Namespace, bar_for) -> int:
     """The stationary ensemble of a ``--train`` description: the same JSON as the pair's plus
     ``dofs``, ``forces``, the force figures (named as in ``gearmj analytic --train FILE
-    --json``), each mesh's error and the file.
+    --json``), each mesh's error and the file.  The mean-square intervals and z-scores come
+    from the exact law of the ensemble mean square, as the pair's
+    (:func:`gearmj.sim.intervals.stationary_forms` with one spectrum per mesh).
 
     Raises
     ------
@@ -218,7 +220,11 @@ def _ensemble_described(args: argparse.Namespace, bar_for) -> int:
         run = run_train_ensemble(choice.train, spectra, config, progress=bar_for(config),
                                  executor=executor)
     result = summarise(run, analytic_rms=dict(zip(analytic.dofs, map(float, analytic.rms))),
-                       analytic_force_rms=dict(zip(forces.names, map(float, forces.rms))))
+                       analytic_force_rms=dict(zip(forces.names, map(float, forces.rms))),
+                       forms=stationary_forms(choice.system, spectra, run,
+                                              outputs=choice.forces))
+    for line in result.interval_warnings:
+        print(f"gearmj: warning: {line}", file=sys.stderr)
     keep_and_write(run, result, requested=config.rollouts, out_dir=args.out)
     if args.json:
         data = result.to_json()
