@@ -10,9 +10,18 @@ import sys
 import venv
 from pathlib import Path
 
-import pytest
+# Under pytest-xdist the workers already fill the cores: a threaded BLAS in each of them
+# would oversubscribe them, and OpenBLAS threads that wait on busy cores make the many
+# small solves of the tests 10x slower (measured: test_signals' coverage test 14.5 s alone,
+# 157 s in a 2-worker run).  Set before numpy is first imported; the numbers never depend
+# on it.  The installed wheel's subprocesses inherit it.
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(_var, "1")
 
-from gearmj.analytic.description.params import GearParams
+import pytest  # noqa: E402
+
+from gearmj.analytic.description.params import GearParams  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 #: a reviewed copy of the package's paper_reference.json (test_wheel checks they are identical)
