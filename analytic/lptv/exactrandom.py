@@ -83,7 +83,8 @@ def _initial_panels(spectra: Sequence[ErrorSpectrum],
 
 def exact_random_response(form: SegmentForm, spectra: Sequence[ErrorSpectrum],
                           floquet_multipliers: ArrayLike, *, rtol: float,
-                          n_phases: int = 32) -> RandomResponse:
+                          n_phases: int = 32, phases: ArrayLike | None = None,
+                          levels: ArrayLike | None = None) -> RandomResponse:
     """Cycle-averaged and phase-resolved variance of every output, with no truncation.
 
     Parameters
@@ -99,6 +100,12 @@ def exact_random_response(form: SegmentForm, spectra: Sequence[ErrorSpectrum],
         the sum of their ``|K15 - G7|`` is below ``rtol`` of every output's variance.
     n_phases : int
         Uniform base phases ``k / n_phases`` where the variance is reported (0: none).
+    phases : array_like, optional
+        Base phases ``t / T`` where the variance is reported instead (e.g. a run's sample
+        grid); ``n_phases`` is then ignored.
+    levels : array_like of int, optional
+        With ``phases``: the level of each phase (:func:`cycle_power`), e.g. the side of a
+        switch that a sampled run takes.
 
     Returns
     -------
@@ -116,8 +123,11 @@ def exact_random_response(form: SegmentForm, spectra: Sequence[ErrorSpectrum],
     nm = form.inputs.shape[1]
     if len(sp) != nm:
         raise InputError(f"{len(sp)} error spectra given for {nm} mesh(es)")
-    nout = form.rows.shape[1]
-    phases = np.arange(n_phases) / n_phases if n_phases else np.zeros(0)
+    nout, n_state = form.rows.shape[1], form.lam.shape[1]
+    if phases is None:
+        phases = np.arange(n_phases) / n_phases if n_phases else np.zeros(0)
+    phases = np.atleast_1d(np.asarray(phases, float))
+    n_phases = phases.size
     mu = float(np.max(np.abs(np.asarray(floquet_multipliers, complex))))
     strip = -np.log(mu) / form.period_s if 0.0 < mu < 1.0 else np.inf
     bands = [s.band_rad_s for s in sp if s.variance_m2 > 0.0]
@@ -147,9 +157,12 @@ def exact_random_response(form: SegmentForm, spectra: Sequence[ErrorSpectrum],
         at = np.empty((w.size, n_phases, nout))
         step = int(np.clip(CHUNK_ENTRIES // (form.combo.size * form.lam.shape[1]), 15,
                            CHUNK_NODES))
+        # and few enough that the phase-resolved values (nodes x phases x outputs) fit too
+        step = max(1, min(step, CHUNK_ENTRIES // max(n_phases * max(nout, n_state), 1)))
         for i in range(0, w.size, step):
             sl = slice(i, i + step)
-            power[sl], at[sl] = cycle_power(form, mesh[sl], w[sl], phases=phases)
+            power[sl], at[sl] = cycle_power(form, mesh[sl], w[sl], phases=phases,
+                                            levels=levels)
         f = (dens[:, None] * power).reshape(P, 15, nout)
         ik = half[:, None] * np.einsum("pqd,q->pd", f, wk)
         ig = half[:, None] * np.einsum("pqd,q->pd", f, wg)

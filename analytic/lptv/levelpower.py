@@ -190,7 +190,8 @@ def segment_form(model: LptvModel) -> SegmentForm | None:
 
 
 def cycle_power(form: SegmentForm, mesh: ArrayLike, omega_rad_s: ArrayLike, *,
-                phases: ArrayLike = ()) -> tuple[NDArray, NDArray]:
+                phases: ArrayLike = (), levels: ArrayLike | None = None
+                ) -> tuple[NDArray, NDArray]:
     """Cycle mean of ``|y|^2`` and ``|y(t)|^2`` at base phases for a unit ``exp(i w t)`` error.
 
     With ``x_s`` the modal state at the start of level ``s`` and ``x~_s`` at its end (``x~_s
@@ -208,7 +209,12 @@ def cycle_power(form: SegmentForm, mesh: ArrayLike, omega_rad_s: ArrayLike, *,
         Error frequencies ``w`` [rad/s].
     phases : array_like, shape (k,)
         Base phases ``t / T`` in ``[0, 1)``; a mesh force at a switch takes its value just
-        after the switch.
+        after the switch unless ``levels`` says otherwise.
+    levels : array_like of int, shape (k,), optional
+        The level of each phase (an index into the levels in time order): at a switch, the
+        level before it (``tau`` its whole width) or after it (``tau = 0``), as a sampled
+        run's stiffness law resolves the switch.  Default: the level that starts at or
+        before the phase.
 
     Returns
     -------
@@ -218,11 +224,11 @@ def cycle_power(form: SegmentForm, mesh: ArrayLike, omega_rad_s: ArrayLike, *,
         ``|y(t)|^2`` at each phase.
     """
     with single_blas_thread():  # small products: threads only cost on a busy machine
-        return _cycle_power(form, mesh, omega_rad_s, phases)
+        return _cycle_power(form, mesh, omega_rad_s, phases, levels)
 
 
 def _cycle_power(form: SegmentForm, mesh: ArrayLike, omega_rad_s: ArrayLike,
-                 phases: ArrayLike) -> tuple[NDArray, NDArray]:
+                 phases: ArrayLike, levels: ArrayLike | None = None) -> tuple[NDArray, NDArray]:
     w = np.atleast_1d(np.asarray(omega_rad_s, float))
     K = w.size
     m = np.broadcast_to(np.asarray(mesh, int), w.shape)
@@ -270,12 +276,18 @@ def _cycle_power(form: SegmentForm, mesh: ArrayLike, omega_rad_s: ArrayLike,
     at = np.zeros((K, ph.size, nout))
     if ph.size:
         t = np.mod(ph, 1.0) * form.period_s
-        seg = np.searchsorted(form.start_s, t, side="right") - 1
-        for i, (s, tt) in enumerate(zip(seg, t)):
+        if levels is None:
+            seg = np.searchsorted(form.start_s, t, side="right") - 1
+        else:  # the last level, asked at the period's start, is taken at its end
+            seg = np.asarray(levels, int)
+            t = np.where(t < form.start_s[seg], t + form.period_s, t)
+        for s in np.unique(seg):  # every phase on level s at once
+            i = np.flatnonzero(seg == s)
             c = form.combo[s]
-            tau = tt - form.start_s[s]
-            z = g[c] + (np.exp(form.lam[c] * tau)[None, :]
-                        * np.exp(-iw * tau)[:, None]) * (xs[form.pos[s]] - g[c])
-            y = z @ form.rows[c].T + d[c][:, None] * f
-            at[:, i] = y.real ** 2 + y.imag ** 2
+            tau = t[i] - form.start_s[s]  # (k_s,)
+            grow = np.exp(tau[:, None, None] * (form.lam[c][None, None, :]
+                                                - iw[None, :, None]))  # (k_s, K, n)
+            z = g[c][None] + grow * (xs[form.pos[s]] - g[c])[None]
+            y = z @ form.rows[c].T + (d[c][:, None] * f)[None]  # (k_s, K, nout)
+            at[:, i] = np.moveaxis(y.real ** 2 + y.imag ** 2, 0, 1)
     return mean, at

@@ -6,14 +6,17 @@ a train's alike): :func:`reference_keys` adds, for every DOF and every bearing a
 the LPTV ``sd``, the predicted integrator bias and the ``z`` of the MC's SD against it, and
 each mesh's stiffness and static force.  The bias of the ``z`` is the prediction over the
 run's kept window (:func:`gearmj.sim.periodicbias.predict_loaded_bias` with ``kept``) plus the
-random part's window share (:func:`window_share`).
+random part's window share (:func:`window_share`) and its sampling share: the random
+variance on the run's own sample grid against its cycle mean
+(:func:`gearmj.sim.samplingbias.sampled_random_variance`; a mesh force jumps where a
+piecewise-constant stiffness switches).
 """
 
 from __future__ import annotations
 
 import math
 
-__all__ = ["ROUNDOFF_SCATTER", "reference_keys", "sd_z", "window_share"]
+__all__ = ["ROUNDOFF_SCATTER", "reference_keys", "sampling_keys", "sd_z", "window_share"]
 
 
 #: relative scatter between rollouts below which they count as one orbit (round-off)
@@ -59,6 +62,37 @@ def window_share(run, bias) -> dict[str, float]:
     return out
 
 
+def sampling_keys(run, case, bias, lptv_sd: dict[str, float]) -> tuple[dict, str]:
+    """The random part's sampling share of every output (``(grid - cycle) / LPTV variance``,
+    :func:`gearmj.sim.samplingbias.sampling_share`) and a line saying how it was found.
+
+    Empty, with the reason, without a random error, without a predicted orbit (its ``p``
+    steps per ``q`` common periods fix the grid), or for a stiffness that is not piecewise
+    constant (a table's continuous force: module notes of :mod:`gearmj.sim.samplingbias`).
+    """
+    from gearmj.sim.config import window
+    from gearmj.sim.samplingbias import sampled_random_variance, sampling_share
+
+    spectra = case.spectra or ()
+    if not any(s.variance_m2 > 0 for s in spectra):
+        return {}, "no random error"
+    if bias is None or not bias.orbit_cycles:
+        return {}, "not predicted: no whole orbit of steps over the common period"
+    cfg, op = run.config, case.op
+    first, _ = window(cfg, run.n_steps)
+    sampled = sampled_random_variance(
+        case.choice.system, case.stiffness, spectra, f_base_hz=op.f_base_hz,
+        timestep_s=cfg.timestep_s, kept=(first, run.n_steps), p=bias.orbit_steps,
+        q=bias.orbit_cycles, orders=op.orders, outputs=case.outputs, errors=case.errors)
+    if sampled is None:
+        return {}, ("not computed: a continuous (table or geometry) stiffness, whose "
+                    "truncated random part has the same mean on the grid as over the cycle")
+    share = sampling_share(sampled, {o: v * v for o, v in lptv_sd.items()})
+    return share, (f"exact level-by-level random variance at the {sampled.grid_phases} "
+                   f"phases of the sample grid, each weighted by its kept samples, against "
+                   f"its cycle mean; relative to the LPTV variance")
+
+
 def reference_keys(data: dict, run, case, ref, bias, *, gapped: bool) -> dict:
     """The reference keys of a loaded run's JSON ``data`` (``run.to_json()``).
 
@@ -80,13 +114,14 @@ def reference_keys(data: dict, run, case, ref, bias, *, gapped: bool) -> dict:
     Returns
     -------
     dict
-        ``lptv_sd``, ``lptv_reference``, ``window_bias_random``, ``z_sd`` (with its note),
-        ``meshes``, ``dofs`` and ``forces``.
+        ``lptv_sd``, ``lptv_reference``, ``window_bias_random``, ``sampling_bias_random``
+        (with its note), ``z_sd`` (with its note), ``meshes``, ``dofs`` and ``forces``.
     """
     lptv_sd = {**dict(zip(ref.dofs, map(float, ref.sd))),
                **dict(zip(ref.force_names, map(float, ref.force_sd)))}
     relative = dict(zip(bias.dofs, map(float, bias.relative))) if bias is not None else {}
     window = window_share(run, bias)
+    sampling, sampling_note = sampling_keys(run, case, bias, lptv_sd)
     sd = {**data["sd"], **data.get("force_sd", {})}
     ci = {**data["sd_ci95"], **data.get("force_sd_ci95", {})}
     outputs = list(run.dofs) + list(run.forces)
@@ -95,10 +130,13 @@ def reference_keys(data: dict, run, case, ref, bias, *, gapped: bool) -> dict:
         "lptv_reference": ("LPTV method, linear mesh (no backlash)" if gapped
                            else "LPTV method"),
         "window_bias_random": window or None,
-        "z_sd": {o: sd_z(sd[o], ci[o], lptv_sd[o], relative.get(o, 0.0) + window.get(o, 0.0))
+        "sampling_bias_random": sampling or None,
+        "sampling_bias_random_note": sampling_note,
+        "z_sd": {o: sd_z(sd[o], ci[o], lptv_sd[o], relative.get(o, 0.0) + window.get(o, 0.0)
+                         + sampling.get(o, 0.0))
                  for o in outputs if o in sd and o in ci},
-        "z_sd_note": ("(MC sd - LPTV sd sqrt(1 + bias + window_bias_random)) / standard "
-                      "error read off the 95 % interval; bias: the prediction over the kept "
-                      "window"),
+        "z_sd_note": ("(MC sd - LPTV sd sqrt(1 + bias + window_bias_random + "
+                      "sampling_bias_random)) / standard error read off the 95 % interval; "
+                      "bias: the prediction over the kept window"),
         "meshes": case.meshes_json(dict(zip(ref.force_names, map(float, ref.force_mean)))),
         "dofs": list(run.dofs), "forces": list(run.forces)}

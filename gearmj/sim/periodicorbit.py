@@ -99,19 +99,45 @@ def orbit_variance(system: LinearSystem, stiffness: Sequence[MeshStiffness], kba
         z = z + D @ z + (b_row[j] if b_step is None else b_step[i])
         states[i] = z
     x, v = states[:, : m // 2] @ Te.T, states[:, m // 2:] @ Te.T
-    if outputs is not None:
-        t = (np.arange(p) + 1) * h
-        delta = x @ system.mesh_J.T
-        kt = np.stack([s.k_of_time(t, f_mesh_hz * o) for s, o in zip(stiffness, orders)],
-                      axis=1)
-        g = outputs.De / system.mesh_k[None, :]
-        if errors:  # the force laws at the state's time: k(t) (delta + e) + c (delta' + e')
-            e, ed = periodic_error_samples(errors, stiffness, f_mesh, t)
-            delta = delta + e
-        y = outputs.Dx @ x.T + outputs.Dv @ v.T + g @ ((kt - system.mesh_k) * delta).T
-        if errors:
-            y = y + outputs.De @ e.T + outputs.Ded @ ed.T
-        x = np.hstack([x, y.T])
-    if kept is not None:
-        return x.var(axis=0), x[np.arange(kept[0], kept[1]) % p].var(axis=0)
-    return x.var(axis=0)
+    if outputs is None:
+        if kept is not None:
+            return x.var(axis=0), x[np.arange(kept[0], kept[1]) % p].var(axis=0)
+        return x.var(axis=0)
+    f_mesh = [f_mesh_hz * o for o in orders]
+    # the whole orbit: state i at the exact phase (i + 1) q / p of the common period
+    q = int(round(p * h * f_mesh_hz))
+    cls = (np.arange(p) + 1) * q
+    kt = np.stack([s.k_of_phase((cls * o % p) / p) for s, o in zip(stiffness, orders)], axis=1)
+    whole = np.hstack([x, _outputs(system, outputs, stiffness, f_mesh, errors, x, v, kt,
+                                   (np.arange(p) + 1) * h)]).var(axis=0)
+    if kept is None:
+        return whole
+    # the run's window: its samples' own times, so a sample on a switch takes the side the
+    # run's stiffness law takes there (the rounding of (j + 1) h f decides it)
+    j = np.arange(int(kept[0]), int(kept[1]))
+    t = (j + 1) * h
+    kt = np.stack([s.k_of_time(t, f) for s, f in zip(stiffness, f_mesh)], axis=1)
+    key, first, count = np.unique(np.column_stack([j % p, kt]), axis=0, return_index=True,
+                                  return_counts=True)
+    i = key[:, 0].astype(int)
+    y = np.hstack([x[i], _outputs(system, outputs, stiffness, f_mesh, errors, x[i], v[i],
+                                  key[:, 1:], t[first])])
+    w = count / count.sum()
+    mean = w @ y
+    return whole, w @ (y - mean) ** 2
+
+
+def _outputs(system: LinearSystem, outputs: OutputMap, stiffness, f_mesh, errors,
+             x: NDArray, v: NDArray, kt: NDArray, t: NDArray) -> NDArray:
+    """The outputs (rows) of states ``x, v`` (rows) whose meshes have the stiffnesses ``kt``
+    (rows) at times ``t`` [s]: each mesh's force law
+    (:class:`gearmj.sim.streams.LoadedOutputStream`)."""
+    delta = x @ system.mesh_J.T
+    g = outputs.De / system.mesh_k[None, :]
+    if errors:  # the force laws at the state's time: k(t) (delta + e) + c (delta' + e')
+        e, ed = periodic_error_samples(errors, stiffness, f_mesh, t)
+        delta = delta + e
+    y = outputs.Dx @ x.T + outputs.Dv @ v.T + g @ ((kt - system.mesh_k) * delta).T
+    if errors:
+        y = y + outputs.De @ e.T + outputs.Ded @ ed.T
+    return y.T
