@@ -130,3 +130,44 @@ def test_readme_every_output_z_within_its_99_limit(readme_small):
     # the random part of F_mesh is about 0.1 % of its variance: its grid shift is small
     assert abs(samp["F_mesh"]) < 1e-4
     assert "sampling_bias_random" in d["z_sd_note"]
+
+
+def test_the_run_own_random_orbit_agrees_with_the_sampled_lptv_variance(pair_form):
+    """The random part exactly as the run computes it (step maps, midpoint errors, its grid:
+    :mod:`gearmj.sim.randomorbit`) against the continuous LPTV random variance on the same
+    grid (:mod:`gearmj.sim.samplingbias`): the two differ by the integrator's error alone,
+    which for the DOFs the linear guard at the mean stiffness predicts
+    (:func:`gearmj.sim.bias.predict_bias`); the grid route is what the reference adds."""
+    from gearmj.model.template import Integrator
+    from gearmj.sim.bias import predict_bias
+    from gearmj.sim.integrator import default_transient_s
+    from gearmj.sim.periodicbias import step_average
+    from gearmj.sim.randomorbit import discrete_random_variance
+    from gearmj.sim.samplingbias import sampled_random_variance
+
+    case, model, form = pair_form
+    f, system = case.op.f_base_hz, case.choice.system
+    kept = (13698, 13698 + 5 * 115 + 17)  # not a whole number of orbits
+    kbar = step_average(case.stiffness[0], np.arange(115) * H, H, f)[:, None]
+    j = np.arange(*kept)
+    kt = case.stiffness[0].k_of_time((j + 1) * H, f)
+    key, cnt = np.unique(np.column_stack([j % 115, kt]), axis=0, return_counts=True)
+    samples = [(int(k[0]), k[1:], c / cnt.sum()) for k, c in zip(key, cnt)]
+    disc = discrete_random_variance(system, kbar, case.spectra, Integrator.RK4, H,
+                                    implicit_damping=None, samples=samples,
+                                    outputs=case.outputs,
+                                    strip_rad_s=np.log(1e3) / default_transient_s(system))
+    grid = sampled_random_variance(system, case.stiffness, case.spectra, f_base_hz=f,
+                                   timestep_s=H, kept=kept, p=115, q=1,
+                                   outputs=case.outputs)
+    guard = predict_bias(system, case.spectra[0], Integrator.RK4, H).relative
+    n = system.n
+    rel = disc / grid.grid - 1.0
+    # the DOFs: the linear guard's bias, to a tenth of its largest value (1.1e-5; they
+    # agree to 6e-6: what the stiffness modulation moves to higher frequencies, where the
+    # step errs more, is that small a share of the random response)
+    np.testing.assert_allclose(rel[:n], guard, atol=0.1 * np.abs(guard).max())
+    # the forces' random part: within 2 % (its share of F_mesh's variance is ~1e-3, so
+    # its effect on the total, < 2e-5, is a fifth of the README run's interval)
+    assert np.all(np.abs(rel[n:]) < 2e-2), rel[n:]
+    assert grid.cycle[-1] / (grid.cycle[-1] + 629.58 ** 2) < 2e-3
