@@ -324,6 +324,7 @@ def _packaged_reference(data: dict, run, case, plan, whole, window, lc) -> dict:
             o: float(w - v) for o, v, w in zip(whole.dofs, whole.relative, window.relative)}
         out["integrator_bias_window_note"] = (
             "the kept window's part of the predicted bias (the periodic orbit over the kept "
-            "steps against the whole orbit's); z_sd takes integrator_bias plus this")
+            "steps, each output at its sample's own time and so on the run's side of a "
+            "switch, against the whole orbit's); z_sd takes integrator_bias plus this")
     out["operating_point"] = op.describe()
     return out

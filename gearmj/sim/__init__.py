@@ -5,7 +5,8 @@ downwards:
 
 * the pieces: error signals (``signals``, ``linesignal``, ``measuredsignal``), streaming
   statistics (``stats``), the integrator's limits and bias (``integrator``, ``bias``,
-  ``periodicbias``, ``guards``), mesh forces (``meshforces``, ``backlash``), steady states
+  ``periodicbias``, ``periodicorbit``; a loaded run's random part on its own sample grid,
+  ``samplingbias``, and through its own step maps, ``randomorbit``; ``guards``), mesh forces (``meshforces``, ``backlash``), steady states
   and controls (``steady``, ``control_variate``), intervals and user-facing results
   (``formlaw``: the generalised chi-square's CDF; ``intervals``, ``results``);
 * the configurations (``config``) and the kernel's frozen data (``plan``: the picklable

@@ -29,7 +29,8 @@ mesh ``m`` turns ``orders[m]`` times in it, and the orbit is over whole common p
 optional refinements serve a run's own figures: ``kept`` takes the variance over the run's
 kept states of the orbit (a window of no whole number of common periods differs from the
 orbit's variance, by a percent for a 56 ms common period in a 0.2 s window), and ``outputs``
-adds the bearing and mesh forces, each by its mesh's force law at the state's time.
+adds the bearing and mesh forces, each by its mesh's force law at the state's time (over a
+run's window, the sample's own time: :func:`gearmj.sim.periodicorbit.orbit_variance`).
 
 A periodic mesh error ``e_m`` (a loaded static TE's equivalent error,
 :mod:`gearmj.sim.periodicerror`) adds ``-(kbar_{m,j} e_m + c_m e_m') J_m`` to the load of step

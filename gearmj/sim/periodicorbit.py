@@ -59,7 +59,14 @@ def orbit_variance(system: LinearSystem, stiffness: Sequence[MeshStiffness], kba
     Over its ``p`` states; with ``kept = (first, stop)``, over the states ``first .. stop - 1``
     of a run on that orbit (state ``j`` at ``(j + 1) h``, the orbit's state ``j mod p``),
     each about its own mean as a run's window is.  An output follows its mesh's force law
-    at the state's time (:class:`gearmj.sim.streams.LoadedOutputStream`).
+    at the state's time (:class:`gearmj.sim.streams.LoadedOutputStream`).  Over the whole
+    orbit that time is the exact phase ``((i + 1) q mod p) / p``; over a run's window it is
+    the sample's own ``(j + 1) h``, as the run evaluates it.  The two differ where a sample
+    falls on a switch of a piecewise-constant stiffness: the rounding of ``(j + 1) h f``
+    then picks the side, and since ``delta`` is continuous while ``k`` jumps, a sample on the
+    other side is far from the mean (the README's pair, 115 steps per mesh period, 0.3 s:
+    7 of the 142 kept samples at phase 0 read the low stiffness, which moves F_mesh's
+    variance by -0.74 %).
     """
     lift, proj, Te = _quotient(system)
     p = kbar.shape[0]
