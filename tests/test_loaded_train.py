@@ -219,3 +219,25 @@ def test_same_numbers_for_any_grouping_chunking_threads_and_pickling(two_stage_r
         fj = np.concatenate([getattr(g.output_stats, name) for g in b])
         assert np.array_equal(getattr(a.output_stats, name), fj), name
     assert np.array_equal(a.control_variance, np.concatenate([g.control_variance for g in b]))
+
+
+def test_two_stage_z_sd_of_every_output_within_the_99_limit(two_stage_run):
+    """The CLI's ``z_sd`` (:func:`gearmj.cli.loaded_reference.reference_keys`: the bias over
+    the kept window, the window's random share and the random part's sampling share) of
+    every DOF and force within the 99 % limit of its interval's normal reading; the
+    sampling share is computed for every output and is far below the intervals here."""
+    from gearmj.cli.loaded_reference import reference_keys
+    from gearmj.cli.loaded_setup import loaded_case
+    from gearmj.cli.main import build_parser
+
+    run, ref, plan = two_stage_run
+    args = build_parser().parse_args(["mc", "--train", TWO, *CASE, "--rollouts", "4",
+                                      "--duration", "0.3", "--seed", "3"])
+    case = loaded_case(args, speed_rpm=1800.0, command="mc")
+    keys = reference_keys(run.to_json(), run, case, ref, plan.integrator_bias, gapped=False)
+    outs = set(run.dofs) | set(run.forces)
+    assert set(keys["z_sd"]) == outs and set(keys["sampling_bias_random"]) == outs
+    limit = sps.norm.ppf(0.995)
+    bad = {o: z for o, z in keys["z_sd"].items() if not abs(z) < limit}
+    assert not bad, bad
+    assert max(map(abs, keys["sampling_bias_random"].values())) < 1e-4
