@@ -101,22 +101,23 @@ def sample_phases(stiffness, f_mesh_hz: Sequence[float], timestep_s: float, p: i
 
 def _levels(form, phase: NDArray, k: NDArray) -> NDArray | None:
     """The level of each phase whose stiffnesses are ``k``: the one containing the phase,
-    or at a switch the one on the side that ``k`` names; None if none matches."""
-    T = form.period_s
-    ends = form.start_s + form.width_s
+    or at a switch the one on the side that ``k`` names (the level before a switch is then
+    evaluated at its end); None if none matches."""
+    T, S = form.period_s, form.combo.size
+    t = np.asarray(phase, float) * T
     tol = 1e-9 * T
-    out = np.empty(phase.size, int)
-    for i, (ph, kk) in enumerate(zip(phase, k)):
-        t = ph * T
-        cand = np.flatnonzero((form.start_s <= t + tol) & (ends >= t - tol))
-        if ph < 1e-9:  # the end of the last level is the start of the period
-            cand = np.r_[cand, form.combo.size - 1]
-        hit = [s for s in cand if np.allclose(form.k[form.combo[s]], kk, rtol=1e-12, atol=0)]
-        if not hit:
-            return None
-        # the level before a switch is evaluated at its end (tau = its width)
-        out[i] = hit[0]
-    return out
+    after = np.clip(np.searchsorted(form.start_s, t + tol, side="right") - 1, 0, S - 1)
+    before = np.searchsorted(form.start_s, t - tol, side="right") - 1
+    before = np.where(before < 0, S - 1, before)  # phase 0: the end of the last level
+
+    def matches(seg):
+        kk = form.k[form.combo[seg]]
+        return np.all(np.abs(kk - k) <= 1e-12 * np.abs(k), axis=1)
+
+    ok_after, ok_before = matches(after), matches(before)
+    if not np.all(ok_after | ok_before):
+        return None
+    return np.where(ok_after, after, before)
 
 
 def sampled_random_variance(system, stiffness, spectra, *, f_base_hz: float,
