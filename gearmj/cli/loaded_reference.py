@@ -71,11 +71,16 @@ def sampling_keys(run, case, bias, lptv_sd: dict[str, float]) -> tuple[dict, str
     constant (a table's continuous force: module notes of :mod:`gearmj.sim.samplingbias`).
     """
     from gearmj.sim.config import window
-    from gearmj.sim.samplingbias import sampled_random_variance, sampling_share
+    from gearmj.sim.samplingbias import (MAX_GRID_PHASES, sampled_random_variance,
+                                         sampling_share)
 
     spectra = case.spectra or ()
     if not any(s.variance_m2 > 0 for s in spectra):
         return {}, "no random error"
+    if all(float(max(s.k_n_per_m) - min(s.k_n_per_m)) == 0.0 for s in case.stiffness):
+        return ({o: 0.0 for o in lptv_sd},
+                "0: constant mesh stiffness, a stationary random part (its mean on any grid "
+                "is its mean)")
     if bias is None or not bias.orbit_cycles:
         return {}, "not predicted: no whole orbit of steps over the common period"
     cfg, op = run.config, case.op
@@ -84,9 +89,15 @@ def sampling_keys(run, case, bias, lptv_sd: dict[str, float]) -> tuple[dict, str
         case.choice.system, case.stiffness, spectra, f_base_hz=op.f_base_hz,
         timestep_s=cfg.timestep_s, kept=(first, run.n_steps), p=bias.orbit_steps,
         q=bias.orbit_cycles, orders=op.orders, outputs=case.outputs, errors=case.errors)
-    if sampled is None:
+    if sampled is None and bias.orbit_steps > MAX_GRID_PHASES:
+        return {}, (f"not computed: {bias.orbit_steps} grid phases per orbit, above "
+                    f"{MAX_GRID_PHASES}")
+    if sampled is None and not all(s.is_piecewise_constant for s in case.stiffness):
         return {}, ("not computed: a continuous (table or geometry) stiffness, whose "
                     "truncated random part has the same mean on the grid as over the cycle")
+    if sampled is None:
+        return {}, ("not computed: a level's eigenvectors are ill conditioned, or a sample's "
+                    "stiffnesses match no level")
     share = sampling_share(sampled, {o: v * v for o, v in lptv_sd.items()})
     return share, (f"exact level-by-level random variance at the {sampled.grid_phases} "
                    f"phases of the sample grid, each weighted by its kept samples, against "

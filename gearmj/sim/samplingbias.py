@@ -41,11 +41,14 @@ from gearmj.analytic.lptv.levelpower import segment_form
 from gearmj.analytic.lptv.response import build_model
 
 __all__ = ["SampledRandom", "sampled_random_variance", "sample_phases", "sampling_share",
-           "SAMPLING_RTOL"]
+           "SAMPLING_RTOL", "MAX_GRID_PHASES"]
 
 #: accuracy asked of the frequency quadrature of both means; they share the panels, so their
 #: difference is far more accurate than either
 SAMPLING_RTOL = 1e-7
+#: most grid phases evaluated (the cost grows as phases x frequency nodes; two_stage.toml's
+#: 10733 phases take about 8 s on one busy core)
+MAX_GRID_PHASES = 40_000
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -150,9 +153,12 @@ def sampled_random_variance(system, stiffness, spectra, *, f_base_hz: float,
     -------
     SampledRandom or None
         None where the meshes are not all piecewise constant (a table or geometry cycle:
-        module notes), where a level's eigenvectors are ill conditioned, or where a sample's
-        stiffnesses match no level.
+        module notes), where a level's eigenvectors are ill conditioned, where a sample's
+        stiffnesses match no level, or where the grid has more than
+        :data:`MAX_GRID_PHASES` phases.
     """
+    if p > MAX_GRID_PHASES:
+        return None
     model = build_model(system, stiffness, f_base_hz, None, orders=orders, outputs=outputs,
                         errors=errors)
     if model.time_invariant or not model.piecewise_constant:
