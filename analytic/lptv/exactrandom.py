@@ -23,8 +23,8 @@ from gearmj.analytic.excitation.spectra import ErrorSpectrum
 from gearmj.analytic.lptv.htf import RandomResponse
 from gearmj.analytic.lptv.levelpower import SegmentForm, cycle_power, segment_form
 
-__all__ = ["SegmentForm", "segment_form", "cycle_power", "exact_random_response", "KRONROD_NODES", "KRONROD_WEIGHTS",
-           "GAUSS_WEIGHTS"]
+__all__ = ["kronrod_rule", "initial_panels", "SegmentForm", "segment_form", "cycle_power",
+           "exact_random_response", "KRONROD_NODES", "KRONROD_WEIGHTS", "GAUSS_WEIGHTS"]
 
 #: Kronrod nodes on [0, 1] of the 15-point rule (the 7-point Gauss nodes are 1, 3, 5, 7)
 KRONROD_NODES = np.array([
@@ -53,7 +53,7 @@ CHUNK_NODES = 600
 CHUNK_ENTRIES = 1 << 22
 
 
-def _rule() -> tuple[NDArray, NDArray, NDArray]:
+def kronrod_rule() -> tuple[NDArray, NDArray, NDArray]:
     """Nodes on [-1, 1], Kronrod and Gauss weights (zero off the Gauss nodes) of G7-K15."""
     x = np.concatenate([-KRONROD_NODES[:-1], KRONROD_NODES[::-1]])
     wk = np.concatenate([KRONROD_WEIGHTS[:-1], KRONROD_WEIGHTS[::-1]])
@@ -63,8 +63,8 @@ def _rule() -> tuple[NDArray, NDArray, NDArray]:
     return x, wk, wg
 
 
-def _initial_panels(spectra: Sequence[ErrorSpectrum],
-                    strip: float) -> list[tuple[int, float, float]]:
+def initial_panels(spectra: Sequence[ErrorSpectrum],
+                   strip: float) -> list[tuple[int, float, float]]:
     """``(mesh, lo, hi)`` panels of at most ``PANEL_WIDTHS * strip`` over each positive band,
     cut at the spectrum's own nodes."""
     out = []
@@ -135,8 +135,8 @@ def exact_random_response(form: SegmentForm, spectra: Sequence[ErrorSpectrum],
     if not bands:
         return RandomResponse(np.zeros(nout), phases, np.zeros((n_phases, nout)), 0.0, 0)
     strip = min(strip, total_width)
-    pending = _initial_panels(sp, strip)
-    x, wk, wg = _rule()
+    pending = initial_panels(sp, strip)
+    x, wk, wg = kronrod_rule()
     done_k, done_e, done_at = np.zeros(nout), np.zeros(nout), np.zeros((n_phases, nout))
     nodes = 0
     while pending:

@@ -26,10 +26,10 @@ from gearmj.model.template import Integrator
 from gearmj.sim.bias import map_increment
 from gearmj.sim.periodicerror import periodic_error_samples
 
-__all__ = ["orbit_variance"]
+__all__ = ["orbit_variance", "elastic_quotient"]
 
 
-def _quotient(system: LinearSystem) -> tuple[NDArray, NDArray, NDArray]:
+def elastic_quotient(system: LinearSystem) -> tuple[NDArray, NDArray, NDArray]:
     """Elastic coordinates: lift ``(2n, 2n-2)``, projection ``(2n-2, 2n)``, ``Te`` ``(n, n-1)``."""
     phi = system.rigid_mode()
     mphi = system.M @ phi
@@ -68,7 +68,7 @@ def orbit_variance(system: LinearSystem, stiffness: Sequence[MeshStiffness], kba
     7 of the 142 kept samples at phase 0 read the low stiffness, which moves F_mesh's
     variance by -0.74 %).
     """
-    lift, proj, Te = _quotient(system)
+    lift, proj, Te = elastic_quotient(system)
     p = kbar.shape[0]
     start = np.arange(p) * h
     keys, inverse = np.unique(np.round(kbar, 6), axis=0, return_inverse=True)

@@ -32,12 +32,12 @@ from numpy.typing import NDArray
 
 from gearmj.analytic.errors import InputError
 from gearmj.analytic.excitation.spectra import ErrorSpectrum
-from gearmj.analytic.lptv.exactrandom import MAX_PANELS, _initial_panels, _rule
+from gearmj.analytic.lptv.exactrandom import MAX_PANELS, initial_panels, kronrod_rule
 from gearmj.analytic.lti.outputs import OutputMap
 from gearmj.analytic.lti.system import LinearSystem
 from gearmj.model.template import Integrator
 from gearmj.sim.bias import map_increment
-from gearmj.sim.periodicorbit import _quotient
+from gearmj.sim.periodicorbit import elastic_quotient
 
 __all__ = ["discrete_random_variance", "RANDOM_RTOL"]
 
@@ -100,7 +100,7 @@ def discrete_random_variance(system: LinearSystem, kbar: NDArray, spectra: Seque
     ndarray, shape (n + nout,)
         The sampled random variance [m^2, rad^2, N^2].
     """
-    lift, proj, Te = _quotient(system)
+    lift, proj, Te = elastic_quotient(system)
     p, ns = kbar.shape[0], lift.shape[1]
     maps, inverse = _maps(system, kbar, integrator, h, implicit_damping, lift, proj)
     P = np.eye(ns)
@@ -157,8 +157,8 @@ def discrete_random_variance(system: LinearSystem, kbar: NDArray, spectra: Seque
     if not bands:
         return np.zeros(nout)
     width = sum(b - a for a, b in bands)
-    pending = _initial_panels(sp, min(strip_rad_s, width))
-    x, wk, wg = _rule()
+    pending = initial_panels(sp, min(strip_rad_s, width))
+    x, wk, wg = kronrod_rule()
     done = np.zeros(nout)
     nodes = 0
     while pending:
