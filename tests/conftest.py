@@ -15,9 +15,16 @@ from pathlib import Path
 # small solves of the tests 10x slower (measured: test_signals' coverage test 14.5 s alone,
 # 157 s in a 2-worker run).  Set before numpy is first imported; the numbers never depend
 # on it.  The installed wheel's subprocesses inherit it.
-if os.environ.get("PYTEST_XDIST_WORKER"):
+# Each worker is also held to a core of its own (its MuJoCo threads and subprocesses too), so
+# that the workers do not take turns on both.
+_WORKER = os.environ.get("PYTEST_XDIST_WORKER", "")
+if _WORKER:
     for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(_var, "1")
+    _CPUS = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+    _COUNT = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "0") or 0)
+    if _WORKER[2:].isdigit() and len(_CPUS) == _COUNT > 1:
+        os.sched_setaffinity(0, {_CPUS[int(_WORKER[2:])]})
 
 import pytest  # noqa: E402
 
