@@ -26,7 +26,27 @@ from gearmj.model.template import Integrator
 from gearmj.sim.bias import map_increment
 from gearmj.sim.periodicerror import periodic_error_samples
 
-__all__ = ["orbit_variance", "elastic_quotient"]
+__all__ = ["orbit_variance", "elastic_quotient", "step_increments"]
+
+
+def step_increments(system: LinearSystem, kbar: NDArray, integrator: Integrator, h: float, *,
+                    implicit_damping: bool) -> tuple[list[tuple[NDArray, NDArray]], NDArray]:
+    """The one-step increments ``(D, Q)`` of :func:`gearmj.sim.bias.map_increment` for each
+    distinct row of the steps' stiffnesses ``kbar`` (p, nmesh) [N/m], and each step's row.
+
+    Rows equal to 6 decimals of N/m share one map (the levels of a piecewise-constant law).
+    """
+    keys, inverse = np.unique(np.round(kbar, 6), axis=0, return_inverse=True)
+    inverse = np.asarray(inverse).reshape(-1)
+    out = []
+    for row in range(keys.shape[0]):
+        kk = kbar[np.flatnonzero(inverse == row)[0]]
+        K = system.K + np.einsum("m,mi,mj->ij", kk - system.mesh_k, system.mesh_J,
+                                 system.mesh_J)
+        sj = LinearSystem(system.dofs, system.M, system.C, K, system.mesh_J, kk,
+                          system.mesh_c, system.mesh_names)
+        out.append(map_increment(sj, integrator, h, implicit_damping=implicit_damping))
+    return out, inverse
 
 
 def elastic_quotient(system: LinearSystem) -> tuple[NDArray, NDArray, NDArray]:
@@ -71,17 +91,9 @@ def orbit_variance(system: LinearSystem, stiffness: Sequence[MeshStiffness], kba
     lift, proj, Te = elastic_quotient(system)
     p = kbar.shape[0]
     start = np.arange(p) * h
-    keys, inverse = np.unique(np.round(kbar, 6), axis=0, return_inverse=True)
-    inverse = np.asarray(inverse).reshape(-1)
-    maps = []
-    for row in range(keys.shape[0]):
-        kk = kbar[np.flatnonzero(inverse == row)[0]]
-        K = system.K + np.einsum("m,mi,mj->ij", kk - system.mesh_k, system.mesh_J,
-                                 system.mesh_J)
-        sj = LinearSystem(system.dofs, system.M, system.C, K, system.mesh_J, kk,
-                          system.mesh_c, system.mesh_names)
-        D, Q = map_increment(sj, integrator, h, implicit_damping=implicit_damping)
-        maps.append((proj @ D @ lift, proj @ Q))
+    increments, inverse = step_increments(system, kbar, integrator, h,
+                                          implicit_damping=implicit_damping)
+    maps = [(proj @ D @ lift, proj @ Q) for D, Q in increments]
     f_mesh = [f_mesh_hz * o for o in orders]
     if errors:  # each step's load: the static one plus the errors' forces at its midpoint
         e, ed = periodic_error_samples(errors, stiffness, f_mesh, start + 0.5 * h)

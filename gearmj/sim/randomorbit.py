@@ -36,8 +36,7 @@ from gearmj.analytic.lptv.exactrandom import MAX_PANELS, initial_panels, kronrod
 from gearmj.analytic.lti.outputs import OutputMap
 from gearmj.analytic.lti.system import LinearSystem
 from gearmj.model.template import Integrator
-from gearmj.sim.bias import map_increment
-from gearmj.sim.periodicorbit import elastic_quotient
+from gearmj.sim.periodicorbit import elastic_quotient, step_increments
 
 __all__ = ["discrete_random_variance", "RANDOM_RTOL"]
 
@@ -49,18 +48,10 @@ CHUNK_NODES = 256
 
 def _maps(system, kbar, integrator, h, implicit_damping, lift, proj):
     """``(I + D_j, Q_j J)`` of each step in the elastic coordinates, one per distinct row."""
-    keys, inverse = np.unique(np.round(kbar, 6), axis=0, return_inverse=True)
-    inverse = np.asarray(inverse).reshape(-1)
-    out = []
-    for row in range(keys.shape[0]):
-        kk = kbar[np.flatnonzero(inverse == row)[0]]
-        K = system.K + np.einsum("m,mi,mj->ij", kk - system.mesh_k, system.mesh_J,
-                                 system.mesh_J)
-        sj = LinearSystem(system.dofs, system.M, system.C, K, system.mesh_J, kk,
-                          system.mesh_c, system.mesh_names)
-        D, Q = map_increment(sj, integrator, h, implicit_damping=implicit_damping)
-        out.append((np.eye(lift.shape[1]) + proj @ D @ lift, proj @ Q @ system.mesh_J.T))
-    return out, inverse
+    increments, inverse = step_increments(system, kbar, integrator, h,
+                                          implicit_damping=implicit_damping)
+    eye = np.eye(lift.shape[1])
+    return [(eye + proj @ D @ lift, proj @ Q @ system.mesh_J.T) for D, Q in increments], inverse
 
 
 def discrete_random_variance(system: LinearSystem, kbar: NDArray, spectra: Sequence[ErrorSpectrum],
