@@ -8,7 +8,6 @@ records (single-flank tests, ``angle_deg,te_m``) are named after their gears; ti
 from __future__ import annotations
 
 import argparse
-import sys
 
 import numpy as np
 
@@ -188,7 +187,7 @@ def mc_measured(args: argparse.Namespace, bar) -> int:
     """``gearmj mc --error-file ... --error-kind angle``: the records injected as measured."""
     from gearmj.model.template import Integrator, build_model
     from gearmj.cli.scheduler import executor_from
-    from gearmj.io.output import atomic_write_text, check_writable_dir
+    from gearmj.io.output import check_writable_dir, write_json_into
     from gearmj.sim.integrator import DEFAULT_TIMESTEP_S
     from gearmj.sim.runner import run_plans
     from gearmj.sim.measuredsignal import MeasuredExcitation, measured_check, plan_measured
@@ -237,12 +236,7 @@ def mc_measured(args: argparse.Namespace, bar) -> int:
         run = run_plans([plan], executor=executor, progress=bar)[0]
     check = measured_check(exc, gm, run, stiffness=stiffness)
     data = check.to_json()
-    if args.out:
-        from pathlib import Path
-
-        path = Path(args.out) / "mc_measured.json"
-        atomic_write_text(path, dumps(data))
-        print(f"wrote {path}", file=sys.stderr)
+    write_json_into(data, args.out, "mc_measured.json")
     if args.json:
         print(dumps(data))
         return 130 if check.run.interrupted else 0

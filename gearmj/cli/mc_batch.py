@@ -10,15 +10,13 @@ every bearing and mesh force.
 from __future__ import annotations
 
 import argparse
-import sys
-from pathlib import Path
 
 from gearmj.analytic.errors import InputError
 
 from gearmj.cli.options import params_from
 from gearmj.sim.integrator import DEFAULT_TIMESTEP_S
 from gearmj.model.template import Integrator
-from gearmj.io.output import atomic_write_text, check_writable_dir, dumps, format_table
+from gearmj.io.output import check_writable_dir, dumps, format_table, write_json_into
 from gearmj.sim.batchcheck import PERCENTS, run_production
 from gearmj.cli.production_options import (production_from, production_target,
                                            refuse_stationary_options)
@@ -66,10 +64,7 @@ def mc_batch(args: argparse.Namespace) -> int:
     data = check.to_json()
     if choice.train is not None:
         data["train"] = choice.train.source
-    if args.out:
-        path = Path(args.out) / "mc_production.json"
-        atomic_write_text(path, dumps(data))
-        print(f"wrote {path}", file=sys.stderr)
+    write_json_into(data, args.out, "mc_production.json")
     if args.json:
         print(dumps(data))
         return 130 if check.run.interrupted else 0

@@ -38,7 +38,7 @@ from gearmj.sim.bias import DEFAULT_BIAS_BOUND
 from gearmj.sim.integrator import DEFAULT_TIMESTEP_S, implicit_damping, stability_limit_s
 from gearmj.sim.loadedmeshes import one_spectrum, peak_system, plan_loaded_meshes
 from gearmj.sim.loadedstep import choose_loaded_timestep
-from gearmj.sim.results import summarise, write_result
+from gearmj.sim.results import summarise
 from gearmj.sim.strategies import compiled_loaded_train
 
 __all__ = ["mc_loaded", "auto_loaded_timestep"]
@@ -137,12 +137,7 @@ def _loaded_described(args: argparse.Namespace, bar_for) -> int:
     ref = lptv_response(case.choice.system, case.stiffness, case.spectra,
                         f_mesh_hz=op.f_base_hz, force=case.force, orders=op.orders,
                         outputs=case.outputs, errors=case.errors)
-    if run.interrupted:
-        print(f"gearmj mc: interrupted; keeping {run.completed} of {config.rollouts} rollouts",
-              file=sys.stderr)
-    if args.out:
-        for path in write_result(summarise(run), args.out):
-            print(f"wrote {path}", file=sys.stderr)
+    keep_and_write(run, summarise(run), requested=config.rollouts, out_dir=args.out)
     data = run.to_json()
     data.update(reference_keys(data, run, case, ref, b,
                                gapped=any(x is not None for x in backlash)))

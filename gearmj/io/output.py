@@ -23,13 +23,15 @@ import json
 import math
 import os
 import stat
+import sys
 import tempfile
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
 __all__ = ["format_table", "table_lines", "dumps", "atomic_write_bytes", "atomic_write_text",
-           "jsonable", "check_writable_dir", "check_writable_file", "OutputError", "dof_unit"]
+           "jsonable", "check_writable_dir", "check_writable_file", "OutputError", "dof_unit",
+           "write_json_into"]
 
 
 class OutputError(OSError):
@@ -244,3 +246,12 @@ def check_writable_dir(path: str | Path) -> None:
 def atomic_write_text(path: str | Path, text: str) -> None:
     """Text version of :func:`atomic_write_bytes` (UTF-8)."""
     atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def write_json_into(data: Any, out_dir: str | Path | None, name: str) -> None:
+    """Write ``data`` as JSON to ``out_dir/name`` atomically (a command's ``--out``) and say
+    so on stderr; nothing without ``out_dir``."""
+    if out_dir:
+        path = Path(out_dir) / name
+        atomic_write_text(path, dumps(data))
+        print(f"wrote {path}", file=sys.stderr)
