@@ -339,16 +339,10 @@ def _compare(a, b, path, out):
 
 
 #: the top-level JSON keys whose numbers still differ between the packaged pair and
-#: paper_pair.toml, as a ratchet (the set must shrink exactly when one is mended).  The
-#: loaded runs of the packaged pair keep the integrator bias of the DOFs they printed before
-#: (the whole periodic orbit's); the train's prediction is over the kept window, which the
-#: pair reports apart (``integrator_bias_window``: the two add up to the train's, checked
-#: below) and its ``z_sd`` includes.  (The stationary MC's intervals and z come from the
-#: same exact law on both paths.)
-KNOWN_PAIR_DIFF = {
-    "loaded_mc": {"integrator_bias", "integrator_bias_parts"},
-    "backlash_mc": {"integrator_bias", "integrator_bias_parts"},
-}
+#: paper_pair.toml, as a ratchet (the set must shrink exactly when one is mended).  None do:
+#: the loaded runs of both report the whole orbit's bias (``integrator_bias``) and the kept
+#: window's part of it (``integrator_bias_window``), from the one loaded plan.
+KNOWN_PAIR_DIFF: dict[str, set[str]] = {}
 
 
 @pytest.mark.parametrize("analysis", ANALYSES)
@@ -363,17 +357,27 @@ def test_paper_pair_toml_gives_the_default_pairs_numbers(capsys, cache, analysis
     assert len(same) >= 2, same    # figures besides the known differences were compared
 
 
+@pytest.mark.parametrize("model", MODELS)
 @pytest.mark.parametrize("analysis", ["loaded_mc", "backlash_mc"])
-def test_the_pairs_bias_and_its_window_part_are_the_trains_bias(capsys, cache, analysis):
-    """The packaged pair's whole-orbit bias plus its kept window's part is paper_pair.toml's
-    prediction over the kept window, output by output: the window part is the difference of
-    the same two predictions, so adding it back is exact but for the rounding of that
-    difference and that sum (two units in the last place of the largest term; measured
-    equal to the bit on 2 rollouts x 0.3 s)."""
-    pair, paper = run(capsys, cache, "pair", analysis), run(capsys, cache, "paper", analysis)
-    whole, window = pair["integrator_bias"], pair["integrator_bias_window"]
-    assert set(whole) == set(window) == set(pair["lptv_sd"])
-    for o, v in whole.items():
-        ref = paper["integrator_bias"][PAIR_NAMES[o]]
-        ulp = np.finfo(float).eps * max(abs(v), abs(window[o]), abs(ref))
-        assert abs(v + window[o] - ref) <= 4 * ulp, (o, v, window[o], ref)
+def test_every_model_reports_the_whole_orbit_bias_and_its_window_part(capsys, cache, model,
+                                                                        analysis):
+    """Every model's loaded run gives, for every output, the whole orbit's predicted bias
+    (``integrator_bias``) and the kept window's part of it (``integrator_bias_window``), and
+    its ``z_sd`` takes their sum (with the random part's window and sampling shares): the
+    ``z`` recomputed from the JSON's own figures is the reported one (to a few units in the
+    last place: the same formula on the same numbers, summed in another order)."""
+    from gearmj.cli.loaded_reference import sd_z
+
+    mc = run(capsys, cache, model, analysis)
+    whole, window = mc["integrator_bias"], mc["integrator_bias_window"]
+    outputs = set(mc["dofs"]) | set(mc["forces"])
+    assert set(whole) == set(window) == outputs
+    assert all(math.isfinite(whole[o]) and math.isfinite(window[o]) for o in outputs)
+    sd = {**mc["sd"], **mc.get("force_sd", {})}
+    ci = {**mc["sd_ci95"], **mc.get("force_sd_ci95", {})}
+    shares = [mc.get("window_bias_random") or {}, mc.get("sampling_bias_random") or {}]
+    for o, z in mc["z_sd"].items():
+        b = whole[o] + window[o] + sum(x.get(o, 0.0) for x in shares)
+        want = sd_z(sd[o], ci[o], mc["lptv_sd"][o], b)
+        assert (z is None and not math.isfinite(want)) or z == pytest.approx(want, rel=1e-9,
+                                                                              abs=1e-12), (o, z)

@@ -29,7 +29,7 @@ from gearmj.cli.loaded_setup import loaded_case
 from gearmj.cli.loaded_reference import window_share
 from gearmj.sim.runner import run_plans
 from gearmj.sim.ensemble import MonteCarloConfig
-from gearmj.sim.loadedmeshes import plan_loaded_meshes
+from gearmj.sim.loadedmeshes import plan_bias, plan_loaded_meshes
 from gearmj.sim.streams import at_offset
 from gearmj.sim.periodicerror import PeriodicErrorSignal, WithPeriodicError
 from gearmj.sim.signals import synthesise
@@ -95,7 +95,7 @@ def test_error_free_run_sits_on_the_predicted_orbit_for_every_output():
     times (1 + the predicted bias of the same step forces), within the start's residue."""
     case = _case(0.0)
     run, ref, plan = _run(case, 1, 1)
-    b = plan.integrator_bias
+    b = plan_bias(plan, kept=True)  # the kept window's prediction, every output
     assert b is not None and set(b.dofs) == set(run.dofs) | set(run.forces)
     bias = dict(zip(b.dofs, b.relative))
     assert max(abs(x) for x in bias.values()) > 0.01  # a bias large enough to matter
@@ -122,7 +122,7 @@ def test_every_output_within_its_99_interval_widened_by_its_bias(random_run):
     variance 1.7e-3 below the prediction, interval half-width 7e-4, with or without the TE
     and at 2.5 us as at 10 us)."""
     case, run, ref, plan = random_run
-    b = plan.integrator_bias
+    b = plan_bias(plan, kept=True)  # the kept window's prediction, every output
     bias = dict(zip(b.dofs, b.relative))
     window = window_share(run, b)
     v = run.stats.variance
@@ -332,7 +332,8 @@ def test_two_geometry_meshes_each_take_their_own_te(capsys, tmp_path):
     assert abs(errors["mesh_0"] / errors["mesh_1"] - 1.0) > 0.1  # two different errors
     sd = {**d["sd"], **d["force_sd"]}
     assert set(sd) == set(d["dofs"]) | set(d["forces"]) and len(sd) == 16
-    bias = d["integrator_bias"]
+    # the kept window's prediction: the whole orbit's plus the window's part
+    bias = {o: b + d["integrator_bias_window"][o] for o, b in d["integrator_bias"].items()}
     assert max(abs(b) for b in bias.values()) > 0.01
     for name, v in sd.items():
         residue = v ** 2 / d["lptv_sd"][name] ** 2 - 1.0 - bias[name]

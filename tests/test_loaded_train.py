@@ -22,6 +22,7 @@ from gearmj.cli.main import main
 from gearmj.cli.loaded_reference import window_share
 from gearmj.sim.control_variate import (meshes_window_control, regression_estimate,
                                         window_control)
+from gearmj.sim.loadedmeshes import plan_bias
 from gearmj.sim.periodicbias import step_average
 from gearmj.sim.signals import synthesise
 
@@ -46,7 +47,7 @@ def two_stage_run():
 
     from gearmj.cli.loaded_setup import loaded_case
     from gearmj.cli.main import build_parser
-    from gearmj.cli.mc_loaded import _timestep
+    from gearmj.cli.mc_loaded import _step_choice, loaded_inputs
     from gearmj.sim.runner import run_plans
     from gearmj.analytic.lptv.response import lptv_response
     from gearmj.model.template import Integrator
@@ -57,7 +58,8 @@ def two_stage_run():
                                       "--duration", "0.3", "--seed", "3"])
     assert isinstance(args, argparse.Namespace)
     case = loaded_case(args, speed_rpm=1800.0, command="mc")
-    dt = _timestep(args, case, case.spectra, Integrator.RK4)
+    model, spectra, inputs, _, _ = loaded_inputs(args)
+    dt = _step_choice(model, spectra[0], Integrator.RK4, inputs, bound=1e-3).timestep_s
     cfg = MonteCarloConfig(rollouts=4, duration_s=0.3, timestep_s=dt, seed=3, threads=2)
     op = case.op
     plan = plan_loaded_meshes(case.choice.train, case.spectra, cfg, stiffness=case.stiffness,
@@ -73,7 +75,7 @@ def two_stage_run():
 
 def test_two_stage_every_output_within_its_99_interval_widened_by_its_bias(two_stage_run):
     run, ref, plan = two_stage_run
-    b = plan.integrator_bias
+    b = plan_bias(plan, kept=True)  # the kept window's prediction, every output
     assert b is not None and b.orbit_steps > 0
     bias = dict(zip(b.dofs, b.relative))
     assert set(bias) == set(run.dofs) | set(run.forces)
@@ -234,7 +236,8 @@ def test_two_stage_z_sd_of_every_output_within_the_99_limit(two_stage_run):
     args = build_parser().parse_args(["mc", "--train", TWO, *CASE, "--rollouts", "4",
                                       "--duration", "0.3", "--seed", "3"])
     case = loaded_case(args, speed_rpm=1800.0, command="mc")
-    keys = reference_keys(run.to_json(), run, case, ref, plan.integrator_bias, gapped=False)
+    keys = reference_keys(run.to_json(), run, case, ref, plan_bias(plan, kept=True),
+                          gapped=False)
     outs = set(run.dofs) | set(run.forces)
     assert set(keys["z_sd"]) == outs and set(keys["sampling_bias_random"]) == outs
     limit = sps.norm.ppf(0.995)

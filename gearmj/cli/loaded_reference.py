@@ -111,7 +111,7 @@ def reference_keys(data: dict, run, case, ref, bias, *, gapped: bool) -> dict:
     ----------
     data : dict
         The run's JSON (its ``sd``, ``sd_ci95``, ``force_sd`` and ``force_sd_ci95``).
-    run : LoadedRun or LoadedMeshesRun
+    run : gearmj.sim.runs.LoadedRun
         The run (DOFs, forces, controls).
     case : LoadedCase
         The model's loaded case (meshes, stiffness, operating point).

@@ -16,7 +16,9 @@ downwards:
 * the join of groups into runs (``runs``) and the executor protocol with the in-process
   executor and ``run_plans`` (``runner``);
 * the front-ends that check a user's inputs into plans and run them: ``ensemble``,
-  ``loaded``, ``loadedmeshes``, ``multimesh``, ``batchcheck``, ``loadedstep``, ``measured``.
+  ``loadedmeshes`` (the one loaded plan, of a train or the packaged pair) with ``loaded`` (its
+  front-end for the pair at a ``LoadedConfig``) and ``loadedstep`` (the loaded step choice),
+  ``multimesh``, ``batchcheck``, ``measured``.
 
 A front-end takes an ``executor`` (any :class:`gearmj.sim.runner.Executor`; default in
 process) and never imports :mod:`gearmj.execution`: the command line or the caller picks

@@ -1,15 +1,15 @@
 """Piecewise-linear mesh with backlash, stepped by ``mj_step`` with an ``mjcb_passive`` force.
 
 With ``d = delta + e`` (``delta = J . x``, drive flank loaded for ``d > 0``, see
-:mod:`gearmj.sim.loaded`) and gap ``B >= 0`` the mesh force along the line of action is::
+:mod:`gearmj.sim.loaded`) and gap ``B >= 0`` each mesh's force along its line of action is::
 
     F = k(t) d + c_t (delta' + e')           d > 0        (drive flank)
     F = 0                                    -B <= d <= 0 (inside the gap)
     F = k(t) (d + B) + c_t (delta' + e')     d < -B       (back flank)
 
 and the generalised force is ``-F J``.  This is not affine in ``delta``, so MuJoCo's actuator
-cannot carry it.  The model copy used here has the mesh tendon's stiffness and damping set
-to zero, and :class:`BacklashMesh` adds ``-F J`` to ``qfrc_passive`` from the global
+cannot carry it.  The model copy used here has every mesh tendon's stiffness and damping set
+to zero, and :class:`BacklashMeshes` adds each mesh's ``-F J`` to ``qfrc_passive`` from the global
 ``mjcb_passive`` callback.  MuJoCo's RK4 calls ``mj_passive`` once per stage with that stage's
 ``qpos``/``qvel`` in the MjData, so the contact state is re-evaluated four times per step,
 exactly like the built-in springs.  ``k``, ``e`` and ``e'`` are held over the step at its
@@ -33,59 +33,17 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["BacklashMesh", "BacklashMeshes", "passive_callback", "step_chunk"]
+__all__ = ["BacklashMeshes", "passive_callback", "step_chunk"]
 
 _STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
-
-
-class BacklashMesh:
-    """The piecewise mesh force for one MjData (a callable for ``mjcb_passive``).
-
-    Parameters
-    ----------
-    data : MjData
-        The data this force belongs to; other data go to ``previous``.
-    J_mj : ndarray, shape (nv,)
-        Mesh direction in MuJoCo's dof order (``delta = J_mj . qpos``; hinge/slide only).
-    backlash : float
-        Gap ``B`` [m].
-    c_t : float
-        Mesh damping [N s/m], active only in contact.
-    previous : callable or None
-        The callback that was installed before.
-
-    The per-step inputs ``k`` [N/m], ``e`` [m], ``ed`` [m/s] are attributes set before each
-    ``mj_step``.
-    """
-
-    def __init__(self, data: mujoco.MjData, J_mj: NDArray, backlash: float, c_t: float,
-                 previous: Callable | None = None) -> None:
-        self.data, self.J, self.B, self.c = data, np.asarray(J_mj, float), float(backlash), float(c_t)
-        self.previous = previous
-        self.k = self.e = self.ed = 0.0
-
-    def __call__(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
-        if d is not self.data:
-            if callable(self.previous):
-                self.previous(m, d)
-            return
-        s = float(self.J @ d.qpos) + self.e
-        if s > 0.0:
-            f = self.k * s
-        elif s < -self.B:
-            f = self.k * (s + self.B)
-        else:
-            return
-        f += self.c * (float(self.J @ d.qvel) + self.ed)
-        d.qfrc_passive[:] -= f * self.J
 
 
 class BacklashMeshes:
     """The piecewise force of several meshes for one MjData (a callable for ``mjcb_passive``).
 
-    Each mesh ``m`` acts as :class:`BacklashMesh` with its own direction, gap and damping; a
-    mesh without a gap (``None``) keeps its linear force ``k d + c (delta' + d_e)`` on both
-    sides of contact.
+    Each mesh ``m`` takes the piecewise force of the module notes with its own direction,
+    gap and damping (the damping acts only in contact); a mesh without a gap (``None``)
+    keeps its linear force ``k d + c (delta' + d_e)`` on both sides of contact.
 
     Parameters
     ----------
@@ -147,9 +105,9 @@ def step_chunk(m: mujoco.MjModel, d: mujoco.MjData, mesh, state: NDArray,
                k_mid: NDArray, e: NDArray, ed: NDArray) -> NDArray:
     """Advance each rollout ``k_mid.shape[0]`` steps from ``state`` (R, nstate).
 
-    ``k_mid`` (n,) and ``e``, ``ed`` (R, >= n) are the step-midpoint inputs of a
-    :class:`BacklashMesh`; (n, nmesh) and (R, >= n, nmesh) those of a :class:`BacklashMeshes`.  Returns the
-    FULLPHYSICS states after each step, (R, n, nstate), as ``mujoco.rollout`` does.
+    ``k_mid`` (n, nmesh) and ``e``, ``ed`` (R, >= n, nmesh) are the step-midpoint inputs of
+    a :class:`BacklashMeshes`.  Returns the FULLPHYSICS states after each step,
+    (R, n, nstate), as ``mujoco.rollout`` does.
     """
     R, n = state.shape[0], k_mid.shape[0]
     out = np.empty((R, n, state.shape[1]))

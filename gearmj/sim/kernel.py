@@ -2,7 +2,7 @@
 
 :func:`simulate_group` runs the rollouts ``ids`` of an :class:`gearmj.sim.plan.EnsemblePlan`
 (built by a front-end: :func:`gearmj.sim.ensemble.plan_ensemble`,
-:func:`gearmj.sim.loaded.plan_loaded`, :func:`gearmj.sim.multimesh.plan_train`, ...) and
+:func:`gearmj.sim.loadedmeshes.plan_loaded_meshes`, :func:`gearmj.sim.multimesh.plan_train`, ...) and
 returns a :class:`gearmj.sim.plan.GroupResult`.  It depends on nothing but its arguments:
 rollout ``i`` draws its error from ``SeedSequence(seed).spawn(R)[i]``
 (:func:`gearmj.sim.streams.realisation`) and the statistics of a rollout do not depend on
@@ -18,8 +18,8 @@ A worker compiles the model from the plan's description itself, once per process
   for a gear train (``plan.train``), one error stream per mesh and their forces summed
   (:mod:`gearmj.sim.multimesh`);
 * ``TIME_VARYING``: the loaded model, each mesh's ``k(t) - k_mean`` through its mesh
-  actuator plus torques and error forces in ``qfrc_applied`` (:mod:`gearmj.sim.loaded` for
-  the pair, :mod:`gearmj.sim.loadedmeshes` for a train), ``mujoco.rollout``;
+  actuator plus torques and error forces in ``qfrc_applied`` (:mod:`gearmj.sim.loadedmeshes`,
+  the pair's and a train's alike), ``mujoco.rollout``;
 * ``BACKLASH``: the piecewise mesh through ``mjcb_passive`` and ``mj_step``
   (:mod:`gearmj.sim.backlash`).  The callback is global to the process, so such groups take a
   process-wide lock: threads of one process run them one after another, and only separate
@@ -156,8 +156,7 @@ def simulate_group(plan: EnsemblePlan, ids: range, *, threads: int | None = None
         phi = sysm.rigid_mode()
         rigid_rate = sysm.M @ phi * (phi[plan.dofs.index(plan.loaded.input_dof)]
                                      / (phi @ sysm.M @ phi))
-        n_mesh = len(plan.loaded.stiffness)
-        n_lost = np.zeros(R) if n_mesh == 1 else np.zeros((R, n_mesh))
+        n_lost = np.zeros((R, len(plan.loaded.stiffness)))
         v_first, t_first = None, 0.0
     hint = _divergence_hint(plan)
     with strategy.scope(), _collecting() as seen:
@@ -177,10 +176,9 @@ def simulate_group(plan: EnsemblePlan, ids: range, *, threads: int | None = None
                     trace = np.concatenate([trace, y[0, :n_trace - trace.shape[0]]])
                 if loaded:
                     e_state = 0.5 * (e[:, lo:n] + e[:, lo + 1:n + 1])  # e at (j+1) dt
-                    if e.ndim == 2:
-                        n_lost += np.sum(y @ strategy.J + e_state <= 0.0, axis=1)
-                    else:  # several meshes: (R, nt, nmesh)
-                        n_lost += np.sum(y @ strategy.system.mesh_J.T + e_state <= 0.0, axis=1)
+                    if e.ndim == 2:  # one mesh
+                        e_state = e_state[..., None]
+                    n_lost += np.sum(y @ strategy.system.mesh_J.T + e_state <= 0.0, axis=1)
                     if v_first is None:
                         v_first, t_first = out[:, lo, vidx] @ rigid_rate, out[0, lo, 0]
                     v_last, t_last = out[:, -1, vidx] @ rigid_rate, out[0, -1, 0]

@@ -1,9 +1,11 @@
-"""The timestep of a loaded run: the largest ``T_mesh / N`` whose predicted bias meets a bound.
+"""The timestep of a loaded run: the largest ``T / N`` whose predicted bias meets a bound.
 
 The prediction is :func:`gearmj.sim.periodicbias.predict_loaded_bias`.
-:func:`choose_loaded_timestep` searches the step for any system and meshes;
-:func:`loaded_timestep` resolves a :class:`gearmj.sim.config.LoadedConfig` of the pair into
-its system, load and stability limit (at the peak mesh stiffness) first.
+:func:`choose_loaded_timestep` searches the step for any model and meshes (the one step
+choice); :func:`loaded_model_step` resolves a loaded model (the system at the stiffness means,
+its stability limit at the peak stiffnesses and its implicit damping) into it, and
+:func:`loaded_timestep` does so for an operating point of the packaged pair given as a
+:class:`gearmj.sim.config.LoadedConfig` (:func:`gearmj.sim.loaded.resolve_point`).
 """
 
 from __future__ import annotations
@@ -17,71 +19,61 @@ from numpy.typing import ArrayLike, NDArray
 from gearmj.analytic.description.params import GearParams
 from gearmj.analytic.errors import InputError
 from gearmj.analytic.excitation.spectra import ErrorSpectrum
-from gearmj.analytic.lptv.meshstiffness import MeshStiffness, mesh_frequency_hz
+from gearmj.analytic.lptv.meshstiffness import MeshStiffness
 from gearmj.analytic.lti.system import LinearSystem
 
 from gearmj.model.template import Integrator
 from gearmj.sim.bias import DEFAULT_BIAS_BOUND, TimestepChoice
+from gearmj.sim.config import LoadedConfig
 from gearmj.sim.integrator import DEFAULT_TIMESTEP_S, implicit_damping, stability_limit_s
-from gearmj.sim.config import LoadedConfig, mesh_damping_for_ratio
-from gearmj.sim.strategies import compiled_model
+from gearmj.sim.loaded import resolve_point
+from gearmj.sim.loadedmeshes import LoadedModel, peak_system
 from gearmj.sim.periodicbias import (MIN_STEPS_PER_CYCLE, LoadedBias, periodic_reference,
                                      predict_loaded_bias)
+from gearmj.sim.strategies import compiled_loaded
 
-__all__ = ["loaded_timestep", "loaded_bias", "choose_loaded_timestep"]
-
-
-def _operating_point(loaded_config: LoadedConfig, integrator: Integrator,
-                     params: GearParams | None, timestep_s: float):
-    """System at the mean stiffness, static load, mesh frequency, stability limit at the peak
-    stiffness and implicit damping of a loaded operating point."""
-    lc = loaded_config
-    p0 = params if params is not None else GearParams()
-    k_mean = lc.stiffness.mean_n_per_m
-    c_t = (p0.c_t if lc.mesh_damping_ratio is None
-           else mesh_damping_for_ratio(p0, k_mean, lc.mesh_damping_ratio))
-    p = p0.replace(k_t=k_mean, c_t=c_t)
-    gm, system = compiled_model(p, timestep_s, integrator, False)
-    J = system.mesh_J[0]
-    stiff = LinearSystem(system.dofs, system.M, system.C,
-                         system.K + (lc.stiffness.max_n_per_m - k_mean) * np.outer(J, J),
-                         J, lc.stiffness.max_n_per_m, c_t)
-    F = np.zeros(system.n)
-    F[system.dofs.index("theta_m")] = lc.input_torque_nm
-    F[system.dofs.index("theta_b")] = -lc.load_torque(p)
-    return (system, F, mesh_frequency_hz(lc.speed_rpm, p.N1),
-            stability_limit_s(gm, stiff, integrator), implicit_damping(gm, system, integrator))
+__all__ = ["loaded_timestep", "loaded_model_step", "choose_loaded_timestep"]
 
 
-def loaded_bias(spectrum: ErrorSpectrum | None, loaded_config: LoadedConfig,
-                integrator: Integrator, timestep_s: float, *,
-                params: GearParams | None = None) -> LoadedBias:
-    """The predicted bias of a loaded run at ``timestep_s``, as :func:`gearmj.sim.loaded.plan_loaded`
-    computes it.
+def loaded_model_step(model: LoadedModel, spectrum: ErrorSpectrum | None,
+                      integrator: Integrator, *, stiffness: Sequence[MeshStiffness],
+                      f_base_hz: float, force: ArrayLike, orders: Sequence[int] | None = None,
+                      errors=None, bound: float = DEFAULT_BIAS_BOUND,
+                      max_timestep_s: float = DEFAULT_TIMESTEP_S) -> TimestepChoice:
+    """The largest step ``T / N`` whose predicted loaded-run bias meets ``bound`` on ``model``.
+
+    The model (a train, or the packaged pair's parameters, with every mesh at its cycle
+    mean, as :func:`gearmj.sim.loadedmeshes.plan_loaded_meshes` takes it) gives the system,
+    the stability limit at the peak stiffnesses and the implicit damping of
+    :func:`choose_loaded_timestep`; the other arguments are that function's.
 
     Raises
     ------
     InputError
-        Why it cannot be predicted (no whole orbit of steps, a parametrically unstable or
-        otherwise refused operating point).
+        As :func:`choose_loaded_timestep`.
     """
-    system, F, f_mesh, _, imp = _operating_point(loaded_config, integrator, params, timestep_s)
-    return predict_loaded_bias(system, [loaded_config.stiffness], f_mesh, F, spectrum,
-                               integrator, timestep_s, implicit_damping=imp)
+    tm, system, _ = compiled_loaded(model, max_timestep_s, integrator, False)
+    return choose_loaded_timestep(
+        system, stiffness, f_base_hz, force, spectrum, integrator,
+        max_timestep_s=max_timestep_s, bound=bound,
+        stability_limit_s=stability_limit_s(tm, peak_system(system, stiffness), integrator),
+        implicit_damping=implicit_damping(tm, system, integrator), orders=orders,
+        errors=errors)
 
 
 def loaded_timestep(spectrum: ErrorSpectrum | None, loaded_config: LoadedConfig,
                     integrator: Integrator, *, params: GearParams | None = None,
                     bound: float = DEFAULT_BIAS_BOUND,
                     max_timestep_s: float = DEFAULT_TIMESTEP_S) -> TimestepChoice:
-    """The largest step ``T_mesh / N`` whose predicted loaded-run bias meets ``bound``.
+    """The largest step ``T_mesh / N`` whose predicted loaded-run bias meets ``bound``, for
+    the packaged pair at ``loaded_config`` (:func:`loaded_model_step`).
 
     Parameters
     ----------
     spectrum : ErrorSpectrum or None
         Error PSD (two-sided per rad/s); ``None``: no error.
     loaded_config : LoadedConfig
-        Stiffness, speed, torques (mesh damping as :func:`gearmj.sim.loaded.plan_loaded`
+        Stiffness, speed, torques (mesh damping as :func:`gearmj.sim.loaded.resolve_point`
         resolves it).
     integrator : Integrator
         MuJoCo integrator.
@@ -96,13 +88,13 @@ def loaded_timestep(spectrum: ErrorSpectrum | None, loaded_config: LoadedConfig,
     ------
     InputError
         No step meets the bound (:func:`choose_loaded_timestep`), or the bias cannot be
-        predicted at all (:func:`loaded_bias`).
+        predicted at all.
     """
-    system, F, f_mesh, limit, imp = _operating_point(loaded_config, integrator, params,
-                                                     max_timestep_s)
-    return choose_loaded_timestep(system, [loaded_config.stiffness], f_mesh, F, spectrum,
-                                  integrator, max_timestep_s=max_timestep_s, bound=bound,
-                                  stability_limit_s=limit, implicit_damping=imp)
+    p, inputs = resolve_point(loaded_config, params)
+    return loaded_model_step(p, spectrum, integrator, stiffness=inputs["stiffness"],
+                             f_base_hz=inputs["f_base_hz"], force=inputs["force"],
+                             orders=inputs["orders"], bound=bound,
+                             max_timestep_s=max_timestep_s)
 
 
 def choose_loaded_timestep(system: LinearSystem, stiffness: Sequence[MeshStiffness],
@@ -123,7 +115,8 @@ def choose_loaded_timestep(system: LinearSystem, stiffness: Sequence[MeshStiffne
 
     ``N`` starts at the fewest steps per cycle that keep the step within ``max_timestep_s``
     and the stability limit (a mesh period shorter than :data:`MIN_STEPS_PER_CYCLE` steps of
-    ``max_timestep_s`` is refused, as :func:`gearmj.sim.loaded.plan_loaded` refuses it), grows by a quarter at a time until
+    ``max_timestep_s`` is refused, as :func:`gearmj.sim.loadedmeshes.plan_loaded_meshes` refuses
+    it), grows by a quarter at a time until
     the bound holds, then is bisected back between the last step that failed and the first
     that held (the bias is not monotone in ``N``; every step returned was checked).  With a
     constant or still mesh the step is ``max_timestep_s / k`` as for the linear guard.

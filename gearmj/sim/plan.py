@@ -46,8 +46,9 @@ class LoadedSetup:
     Attributes
     ----------
     config : gearmj.sim.config.LoadedConfig or None
-        The pair's stiffness model, speed, torques, backlash (``None`` for a train, whose
-        meshes are described by the per-mesh attributes alone).
+        The operating point as a :class:`~gearmj.sim.config.LoadedConfig` of the packaged
+        pair, when it was given as one (:func:`gearmj.sim.loaded.plan_loaded`), reported by
+        the run; ``None`` otherwise (the per-mesh attributes describe every model).
     static_force : ndarray, shape (n,)
         Static load on the DOFs [N, N m] (the pair: ``[0, 0, 0, 0, M1, -M2]``).
     static_deflection : ndarray, shape (n,)
@@ -63,17 +64,22 @@ class LoadedSetup:
     control_variate : bool
         Compute each rollout's control (:mod:`gearmj.sim.control_variate`) in its group.
     stiffness : tuple of MeshStiffness
-        Each mesh's ``k(t)`` (default: the pair's ``config.stiffness``).
+        Each mesh's ``k(t)``.
     mesh_frequencies_hz : tuple of float
-        Each mesh's frequency [Hz] (default: ``(mesh_frequency_hz,)``).
+        Each mesh's frequency [Hz].
     backlash_m : tuple of (float or None)
-        Each mesh's gap [m], ``None`` for a mesh without one (default: the pair's).
+        Each mesh's gap [m], ``None`` for a mesh without one.
     input_dof : str
-        DOF whose rigid acceleration is measured (default ``theta_m``).
+        DOF whose rigid acceleration is measured.
     mesh_errors : tuple of (MeshError or None)
-        A train's periodic error of each mesh (a loaded static TE's equivalent error), added
-        to that mesh's random error in every rollout (:mod:`gearmj.sim.periodicerror`);
-        empty: none.
+        Each mesh's periodic error (a loaded static TE's equivalent error), added to that
+        mesh's random error in every rollout (:mod:`gearmj.sim.periodicerror`); empty: none.
+    orders : tuple of int
+        Stiffness cycles of each mesh per common period.
+    base_frequency_hz : float
+        Fundamental of the common period [Hz] (mesh ``m`` turns at ``orders[m]`` times it).
+    mesh_names : tuple of str
+        Each mesh's name (the compiled system's).
     """
 
     config: LoadedConfig | None
@@ -89,12 +95,9 @@ class LoadedSetup:
     backlash_m: tuple[float | None, ...] = ()
     input_dof: str = "theta_m"
     mesh_errors: tuple = ()
-
-    def __post_init__(self) -> None:
-        if self.config is not None and not self.stiffness:
-            object.__setattr__(self, "stiffness", (self.config.stiffness,))
-            object.__setattr__(self, "mesh_frequencies_hz", (self.mesh_frequency_hz,))
-            object.__setattr__(self, "backlash_m", (self.config.backlash_m,))
+    orders: tuple[int, ...] = ()
+    base_frequency_hz: float = 0.0
+    mesh_names: tuple[str, ...] = ()
 
     @property
     def has_backlash(self) -> bool:
@@ -135,10 +138,12 @@ class EnsemblePlan:
         Predicted relative bias of each DOF's mean square at this step.
     train : gearmj.analytic.description.schema.Train or None
         For a gear train: its description (``params`` is then ``None``); the worker
-        compiles it (:func:`gearmj.sim.strategies.compiled_train`).  Linear force model only.
+        compiles it (:func:`gearmj.sim.strategies.compiled_train`, or
+        :func:`gearmj.sim.strategies.compiled_loaded` for a loaded plan).
     mesh_spectra : tuple of ErrorSpectrum
-        A train's error spectrum of every mesh (divided like ``spectrum``, which is mesh
-        0's); empty for the pair, whose one mesh takes ``spectrum``.
+        The error spectrum of every mesh (divided like ``spectrum``, which is mesh 0's) of a
+        train's plan and of every loaded plan; empty for a linear plan of the packaged pair,
+        whose one mesh takes ``spectrum``.
     outputs : OutputMap or None
         Outputs (bearing and mesh forces) streamed beside the DOFs, evaluated at every kept
         state from the state and the errors at its time; ``None``: DOFs only.
@@ -158,6 +163,11 @@ class EnsemblePlan:
     train: Train | None = None
     mesh_spectra: tuple[ErrorSpectrum, ...] = ()
     outputs: OutputMap | None = None
+
+    @property
+    def description(self) -> Train | GearParams:
+        """The model the worker compiles: the train, else the pair's parameters."""
+        return self.train if self.train is not None else self.params
 
     @property
     def spectra(self) -> tuple[ErrorSpectrum, ...]:

@@ -138,7 +138,7 @@ def run_plans(plans: Sequence[EnsemblePlan], *, executor: Executor | None = None
     Returns
     -------
     list of MonteCarloRun
-        One per plan (:class:`gearmj.sim.runs.LoadedRun` or :class:`gearmj.sim.runs.LoadedMeshesRun` for a loaded plan).  With a single
+        One per plan (:class:`gearmj.sim.runs.LoadedRun` for a loaded plan).  With a single
         plan ``elapsed_s`` is the wall time of the run; with several it is the plan's own
         compute time (the sum of its tasks' wall times), since they overlap.
 

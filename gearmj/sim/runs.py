@@ -2,9 +2,8 @@
 
 :func:`assemble` joins the :class:`gearmj.sim.plan.GroupResult` of one plan (consecutive,
 from rollout 0) into its run: a :class:`gearmj.sim.plan.MonteCarloRun` for a linear plan, a
-:class:`LoadedRun` for a loaded plan of the one-mesh model, a :class:`LoadedMeshesRun` for a
-loaded plan of a train.  A linear plan simulated its error divided by a power of two, which
-the join multiplies back exactly.  The loaded runs add what a loaded plan measures: the
+:class:`LoadedRun` for a loaded plan (of any model).  A linear plan simulated its error divided by a power of two, which
+the join multiplies back exactly.  The loaded run adds what a loaded plan measures: the
 contact loss, the rigid acceleration, the PSD peaks and, with a control variate, each
 rollout's control and its exact mean (:mod:`gearmj.sim.control_variate`).
 
@@ -23,15 +22,13 @@ from numpy.typing import NDArray
 from gearmj.analytic.description.params import GearParams
 
 from gearmj.io.output import jsonable
-from gearmj.sim.config import LoadedConfig
 from gearmj.sim.control_variate import ControlledFigure, control_json, regression_estimate
 from gearmj.sim.periodicbias import LoadedBias
 from gearmj.sim.plan import EnsemblePlan, ForceModel, GroupResult, LoadedSetup, MonteCarloRun
 from gearmj.sim.results import summarise
 from gearmj.sim.stats import RolloutStats
 
-__all__ = ["assemble", "LoadedRun", "LoadedMeshesRun", "loaded_run", "meshes_loaded_run",
-           "psd_peaks"]
+__all__ = ["assemble", "LoadedRun", "loaded_run", "psd_peaks"]
 
 
 def assemble(plan: EnsemblePlan, parts: Sequence[GroupResult], elapsed_s: float,
@@ -44,9 +41,6 @@ def assemble(plan: EnsemblePlan, parts: Sequence[GroupResult], elapsed_s: float,
     cfg = plan.config
     t_trace = (plan.first_kept + 1 + np.arange(trace.shape[0])) * cfg.timestep_s
     completed = sum(p.count for p in parts)
-    if plan.loaded is not None and plan.train is not None:
-        return meshes_loaded_run(plan, parts, stats, elapsed_s, completed, interrupted,
-                                 t_trace, trace)
     if plan.loaded is not None:
         return loaded_run(plan, parts, stats, elapsed_s, completed, interrupted, t_trace, trace)
     forces, force_stats = (), None
@@ -67,13 +61,57 @@ def psd_peaks(freq_hz: NDArray, psd: NDArray, count: int = 3) -> tuple[float, ..
     return tuple(float(f) for f in freq_hz[idx[np.argsort(p[idx])[::-1][:count]]])
 
 
-class _LoadedFigures:
-    """What the two loaded runs share: the control-variate estimate and the loaded JSON keys.
+@dataclasses.dataclass(frozen=True, eq=False)
+class LoadedRun(MonteCarloRun):
+    """Outcome of a loaded plan (:func:`gearmj.sim.loadedmeshes.plan_loaded_meshes`; SI units,
+    the model's DOF order).
 
-    Mixed into a :class:`gearmj.sim.plan.MonteCarloRun` subclass with the fields
-    ``spectrum_peaks_hz``, ``mean_acceleration_rad_s2``, ``method``, ``control_variance`` and
-    ``control_expected``.
+    The :class:`gearmj.sim.plan.MonteCarloRun` figures plus: ``setup`` (the operating point:
+    static load and deflection, each mesh's stiffness, frequency and gap), ``mesh_names``,
+    ``params`` (the packaged pair's resolved parameters, ``k_t`` the stiffness mean and
+    ``c_t`` the mesh damping; ``None`` for a train), ``contact_loss_per_rollout`` (R, nmesh:
+    share of kept samples with ``J_m . x + e_m <= 0``), ``spectrum_peaks_hz`` (three largest
+    peaks of each DOF's ensemble Welch PSD), ``mean_acceleration_rad_s2`` (the rigid rate of
+    change of the input DOF measured over the kept window, ensemble mean, from the rigid-body
+    momentum ``phi^T M v``, which the vibration does not enter), ``method`` (``rollout`` or
+    ``mj_step+mjcb_passive``) and, with a control variate, ``control_variance`` and
+    ``control_expected`` (R, ndof): each rollout's control and its exact mean
+    (:mod:`gearmj.sim.control_variate`).
     """
+
+    setup: LoadedSetup
+    mesh_names: tuple[str, ...]
+    params: GearParams | None
+    contact_loss_per_rollout: NDArray[np.float64]
+    spectrum_peaks_hz: dict[str, tuple[float, ...]]
+    mean_acceleration_rad_s2: float
+    method: str
+    control_variance: NDArray[np.float64] | None = None
+    control_expected: NDArray[np.float64] | None = None
+
+    @property
+    def contact_loss_fraction(self) -> float:
+        """Share of kept samples out of contact, over every rollout and mesh [-]."""
+        return float(self.contact_loss_per_rollout.mean())
+
+    @property
+    def static_deflection(self) -> NDArray[np.float64]:
+        """The start state ``x``, the static equilibrium of the mean stiffnesses [m, rad]."""
+        return self.setup.static_deflection
+
+    @property
+    def static_mesh_deflection_m(self) -> float:
+        """``J . x`` of the first mesh at the start state [m]."""
+        return self.setup.static_mesh_deflection_m
+
+    @property
+    def expected_acceleration_rad_s2(self) -> float:
+        """Rigid acceleration of the input DOF from the net torque [rad/s^2]."""
+        return self.setup.expected_acceleration_rad_s2
+
+    def as_monte_carlo_run(self) -> MonteCarloRun:
+        """The run as a plain :class:`MonteCarloRun` (it is one)."""
+        return self
 
     def controlled(self) -> dict[str, ControlledFigure] | None:
         """Per DOF, the control-variate estimate of the SD about the rollout mean.
@@ -86,21 +124,41 @@ class _LoadedFigures:
         return {d: regression_estimate(self.stats.variance[:, i], z[:, i])
                 for i, d in enumerate(self.dofs)}
 
-    def _loaded_json(self, contact: dict, point: dict, static: dict, *,
-                     static_deflection: NDArray, expected_acceleration_rad_s2: float) -> dict:
-        """The ``gearmj mc --json`` keys plus the loaded figures: ``contact`` (the contact
-        loss), the PSD peaks, ``point`` (the operating point), the static deflection,
-        ``static`` (more of it), the accelerations, the method, the bias parts and the
-        control variate, in this order."""
+    def _contact_and_point(self) -> tuple[dict, dict, dict]:
+        """The contact loss, the operating point and the static keys of the JSON.
+
+        Each mesh's share out of contact, by name; an operating point given as a
+        :class:`gearmj.sim.config.LoadedConfig` (``setup.config``, the packaged pair's one
+        mesh) is reported as given: its one mesh's share and its share per rollout, its
+        stiffness, speed, torques, gap and mesh damping, and the mesh's static deflection.
+        """
+        lost, lc = self.contact_loss_per_rollout, self.setup.config
+        if lc is None:
+            return {"contact_loss_fraction": dict(zip(self.mesh_names, lost.mean(axis=0)))}, \
+                {}, {}
+        return ({"contact_loss_fraction": self.contact_loss_fraction,
+                 "contact_loss_per_rollout": lost[:, 0]},
+                {"mesh_stiffness": lc.stiffness.describe(), "speed_rpm": lc.speed_rpm,
+                 "mesh_frequency_hz": self.setup.mesh_frequency_hz,
+                 "input_torque_nm": lc.input_torque_nm,
+                 "load_torque_nm": self.setup.load_torque_nm,
+                 "backlash_m": lc.backlash_m, "mesh_damping_n_s_per_m": self.params.c_t},
+                {"static_mesh_deflection_m": self.static_mesh_deflection_m})
+
+    def to_json(self) -> dict:
+        """The ``gearmj mc --json`` keys plus the loaded figures: the contact loss, the PSD
+        peaks, the operating point, the static deflection, the accelerations, the method,
+        the bias parts and the control variate, in this order."""
+        contact, point, static = self._contact_and_point()
         base = summarise(self).to_json()
         bias = self.integrator_bias
         base.update(jsonable({
             **contact,
             "spectrum_peaks_hz": {d: list(v) for d, v in self.spectrum_peaks_hz.items()},
             **point,
-            "static_deflection": dict(zip(self.dofs, static_deflection)),
+            "static_deflection": dict(zip(self.dofs, self.setup.static_deflection)),
             **static,
-            "expected_acceleration_rad_s2": expected_acceleration_rad_s2,
+            "expected_acceleration_rad_s2": self.expected_acceleration_rad_s2,
             "mean_acceleration_rad_s2": self.mean_acceleration_rad_s2, "method": self.method,
             "integrator_bias_parts": bias.to_json() if isinstance(bias, LoadedBias) else None,
         }))
@@ -109,9 +167,11 @@ class _LoadedFigures:
         return base
 
 
-def _joined(plan: EnsemblePlan, parts: Sequence[GroupResult], stats: RolloutStats) -> tuple:
-    """What both loaded runs take from their groups: the PSD peaks of every DOF, the mean
-    measured acceleration [rad/s^2], the method, and the controls (``None`` without)."""
+def loaded_run(plan: EnsemblePlan, parts: Sequence[GroupResult], stats: RolloutStats,
+               elapsed_s: float, completed: int, interrupted: bool, trace_t_s: NDArray,
+               trace: NDArray) -> LoadedRun:
+    """The :class:`LoadedRun` of a loaded plan from its joined groups: the PSD peaks of every
+    DOF, the mean measured acceleration, the method, the controls and the contact loss."""
     psd = stats.psd_m2_per_rad_s.mean(axis=0)
     peaks = {d: psd_peaks(stats.psd_freq_hz, psd[:, i]) for i, d in enumerate(plan.dofs)}
     accel = np.concatenate([p.acceleration_rad_s2 for p in parts])
@@ -120,121 +180,13 @@ def _joined(plan: EnsemblePlan, parts: Sequence[GroupResult], stats: RolloutStat
         cv_x = np.concatenate([p.control_variance for p in parts])
         cv_m = np.concatenate([p.control_expected for p in parts])
     method = "mj_step+mjcb_passive" if plan.force is ForceModel.BACKLASH else "rollout"
-    return peaks, float(accel.mean()), method, cv_x, cv_m
-
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class LoadedRun(_LoadedFigures, MonteCarloRun):
-    """Outcome of :func:`gearmj.sim.loaded.run_loaded` (SI units; DOF arrays in Eq. 11 order).
-
-    ``stats``, ``n_steps``, ``elapsed_s``, ``completed``, ``interrupted``, ``trace_t_s`` and
-    ``trace`` mean what they mean in :class:`gearmj.sim.plan.MonteCarloRun`.
-    ``static_deflection`` is the start state ``x`` [m, rad]; ``static_mesh_deflection_m`` is
-    ``J . x``.  ``expected_acceleration_rad_s2`` is the rigid-train acceleration of
-    ``theta_m`` from the net torque; ``mean_acceleration_rad_s2`` is the one measured over the
-    kept window (ensemble mean), from the change of the rigid-body momentum ``phi^T M v``,
-    which the vibration does not enter.  ``spectrum_peaks_hz`` maps each DOF to the three largest
-    peaks of the ensemble Welch PSD.  ``method`` is ``rollout`` or ``mj_step+mjcb_passive``.
-    ``control_variance`` and ``control_expected`` (R, ndof) are each rollout's control and its
-    exact mean (:mod:`gearmj.sim.control_variate`), ``None`` when the run has no control variate.
-    """
-
-    loaded: LoadedConfig
-    params: GearParams
-    static_deflection: NDArray[np.float64]
-    static_mesh_deflection_m: float
-    load_torque_nm: float
-    mesh_frequency_hz: float
-    contact_loss_fraction: float
-    contact_loss_per_rollout: NDArray[np.float64]
-    spectrum_peaks_hz: dict[str, tuple[float, ...]]
-    expected_acceleration_rad_s2: float
-    mean_acceleration_rad_s2: float
-    method: str
-    control_variance: NDArray[np.float64] | None = None
-    control_expected: NDArray[np.float64] | None = None
-
-    def as_monte_carlo_run(self) -> MonteCarloRun:
-        """The run as a plain :class:`MonteCarloRun` (it is one; kept for callers)."""
-        return self
-
-    def to_json(self) -> dict:
-        """The ``gearmj mc --json`` keys plus the loaded-run figures."""
-        lc = self.loaded
-        return self._loaded_json(
-            {"contact_loss_fraction": self.contact_loss_fraction,
-             "contact_loss_per_rollout": self.contact_loss_per_rollout},
-            {"mesh_stiffness": lc.stiffness.describe(), "speed_rpm": lc.speed_rpm,
-             "mesh_frequency_hz": self.mesh_frequency_hz,
-             "input_torque_nm": lc.input_torque_nm, "load_torque_nm": self.load_torque_nm,
-             "backlash_m": lc.backlash_m, "mesh_damping_n_s_per_m": self.params.c_t},
-            {"static_mesh_deflection_m": self.static_mesh_deflection_m},
-            static_deflection=self.static_deflection,
-            expected_acceleration_rad_s2=self.expected_acceleration_rad_s2)
-
-
-def loaded_run(plan: EnsemblePlan, parts: Sequence[GroupResult], stats: RolloutStats,
-               elapsed_s: float, completed: int, interrupted: bool, trace_t_s: NDArray,
-               trace: NDArray) -> LoadedRun:
-    """The :class:`LoadedRun` of a loaded plan from its joined groups."""
-    ls = plan.loaded
-    peaks, accel, method, cv_x, cv_m = _joined(plan, parts, stats)
-    lost_all = np.concatenate([p.contact_loss for p in parts])
+    lost = np.concatenate([p.contact_loss.reshape(p.count, -1) for p in parts])
     forces, force_stats = (), None
     if plan.outputs is not None:
         forces = plan.outputs.names
         force_stats = RolloutStats.concatenate([p.output_stats for p in parts])
     return LoadedRun(
         plan.config, stats, plan.dofs, plan.n_steps, elapsed_s, completed, interrupted,
-        trace_t_s, trace, ls.config, plan.params, ls.static_deflection,
-        ls.static_mesh_deflection_m, ls.load_torque_nm,
-        ls.mesh_frequency_hz, float(lost_all.mean()), lost_all, peaks,
-        ls.expected_acceleration_rad_s2, accel, method, cv_x, cv_m,
-        integrator_bias=plan.integrator_bias, forces=forces, force_stats=force_stats)
-
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class LoadedMeshesRun(_LoadedFigures, MonteCarloRun):
-    """Outcome of a loaded plan of several meshes (SI units, the model's DOF order).
-
-    The :class:`gearmj.sim.plan.MonteCarloRun` figures plus: ``setup`` (the operating
-    point), ``mesh_names``, ``contact_loss_per_rollout`` (R, nmesh: share of kept samples with
-    ``J_m . x + e_m <= 0``), ``spectrum_peaks_hz`` (three largest peaks of each DOF's
-    ensemble PSD), the expected and measured rigid acceleration of the input DOF [rad/s^2],
-    ``method`` and, with a control variate, ``control_variance`` and ``control_expected``
-    (R, ndof).
-    """
-
-    setup: LoadedSetup
-    mesh_names: tuple[str, ...]
-    contact_loss_per_rollout: NDArray[np.float64]
-    spectrum_peaks_hz: dict[str, tuple[float, ...]]
-    mean_acceleration_rad_s2: float
-    method: str
-    control_variance: NDArray[np.float64] | None = None
-    control_expected: NDArray[np.float64] | None = None
-
-    def to_json(self) -> dict:
-        """The ``gearmj mc --json`` keys plus the loaded-run figures."""
-        lost = self.contact_loss_per_rollout
-        return self._loaded_json(
-            {"contact_loss_fraction": dict(zip(self.mesh_names, lost.mean(axis=0)))}, {}, {},
-            static_deflection=self.setup.static_deflection,
-            expected_acceleration_rad_s2=self.setup.expected_acceleration_rad_s2)
-
-
-def meshes_loaded_run(plan: EnsemblePlan, parts: Sequence[GroupResult], stats: RolloutStats,
-                      elapsed_s: float, completed: int, interrupted: bool, trace_t_s: NDArray,
-                      trace: NDArray) -> LoadedMeshesRun:
-    """The :class:`LoadedMeshesRun` of a loaded plan of a train from its joined groups."""
-    peaks, accel, method, cv_x, cv_m = _joined(plan, parts, stats)
-    lost = np.concatenate([p.contact_loss.reshape(p.count, -1) for p in parts])
-    forces, force_stats = (), None
-    if plan.outputs is not None:
-        forces = plan.outputs.names
-        force_stats = RolloutStats.concatenate([p.output_stats for p in parts])
-    return LoadedMeshesRun(
-        plan.config, stats, plan.dofs, plan.n_steps, elapsed_s, completed, interrupted,
-        trace_t_s, trace, plan.loaded, tuple(m.name for m in plan.train.meshes), lost, peaks,
-        accel, method, cv_x, cv_m, integrator_bias=plan.integrator_bias, forces=forces,
+        trace_t_s, trace, plan.loaded, plan.loaded.mesh_names, plan.params, lost, peaks, float(accel.mean()),
+        method, cv_x, cv_m, integrator_bias=plan.integrator_bias, forces=forces,
         force_stats=force_stats)

@@ -5,20 +5,20 @@ strategy class that owns one group's ``MjData``, builds the initial states and a
 chunk of steps:
 
 * ``LINEAR_ERROR``: ``-(k e + c e') J`` of every mesh in ``qfrc_applied``, ``mujoco.rollout``;
-* ``TIME_VARYING``: the loaded model, each mesh's ``k(t) - k_mean`` through its own mesh
-  actuator (the pair's MJCF has one; a train's loaded model gets one per mesh,
-  :func:`compiled_loaded_train`) plus torques and error forces in ``qfrc_applied``
-  (:mod:`gearmj.sim.loaded`, :mod:`gearmj.sim.loadedmeshes`), ``mujoco.rollout``; the
-  stiffness of a step is its exact mean over the step
-  (:func:`gearmj.sim.periodicbias.step_average`);
+* ``TIME_VARYING``: the loaded model (:func:`compiled_loaded`), each mesh's ``k(t) - k_mean``
+  through its own mesh actuator (the pair's MJCF has one; a train's loaded model gets one per
+  mesh, :func:`compiled_loaded_train`) plus torques and error forces in ``qfrc_applied``
+  (:mod:`gearmj.sim.loadedmeshes`), ``mujoco.rollout``; the stiffness of a step is its exact
+  mean over the step (:func:`gearmj.sim.periodicbias.step_average`);
 * ``BACKLASH``: the piecewise mesh through ``mjcb_passive`` and ``mj_step``
   (:mod:`gearmj.sim.backlash`).  The callback is global to the process, so such groups take a
   process-wide lock: threads of one process run them one after another, and only separate
   processes (Dask workers) run them in parallel.
 
 :func:`gearmj.sim.kernel.simulate_group` picks the strategy from the plan (``STRATEGIES``).
-The cache (:func:`compiled_model`, :func:`compiled_train`, :func:`compiled_loaded_train`)
-compiles a plan's model once per process, on whichever worker runs its groups.
+The cache (:func:`compiled_model`, :func:`compiled_train`, :func:`compiled_loaded_train`, and
+:func:`compiled_loaded` for either description of a loaded plan) compiles a plan's model once
+per process, on whichever worker runs its groups.
 """
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ from gearmj.sim.periodicbias import step_average
 from gearmj.sim.plan import EnsemblePlan, ForceModel
 
 __all__ = ["STRATEGIES", "compiled_model", "compiled_train", "compiled_loaded_train",
-           "control_array", "STIFFNESS_ACTUATOR_SUFFIX", "ACTUATOR", "CONTROL_SPEC"]
+           "compiled_loaded", "control_array", "STIFFNESS_ACTUATOR_SUFFIX", "ACTUATOR", "CONTROL_SPEC"]
 
 #: the pair's MJCF actuator that carries ``k(t) - k_mean`` on the mesh tendon
 ACTUATOR = "mesh_stiffness_variation"
@@ -119,6 +119,23 @@ def compiled_loaded_train(train: Train, timestep_s: float, integrator: Integrato
     return tm, compiled_train(train, timestep_s, integrator)[1]
 
 
+def compiled_loaded(description: Train | GearParams, timestep_s: float,
+                    integrator: Integrator, passive_mesh: bool
+                    ) -> tuple[GearModel | TrainModel, LinearSystem, tuple[str, ...]]:
+    """The loaded model of a description, its matrices and each mesh's stiffness actuator.
+
+    A train's model is :func:`compiled_loaded_train`; the packaged pair's is its MJCF
+    (:func:`compiled_model`, whose actuator :data:`ACTUATOR` drives its one mesh).  Either
+    way mesh ``m`` of the system (``system.mesh_names`` order) takes its ``k_m(t) - k_mean_m``
+    through actuator ``names[m]``.  Cached per process, read-only.
+    """
+    if isinstance(description, Train):
+        gm, system = compiled_loaded_train(description, timestep_s, integrator, passive_mesh)
+        return gm, system, tuple(m.name + STIFFNESS_ACTUATOR_SUFFIX for m in description.meshes)
+    gm, system = compiled_model(description, timestep_s, integrator, passive_mesh)
+    return gm, system, (ACTUATOR,)
+
+
 def control_array(model: mujoco.MjModel, actuator, dk: NDArray, qfrc: NDArray) -> NDArray:
     """Rollout controls (R, n, nu + nv) for ``CONTROL_SPEC``: ``[ctrl, qfrc_applied]`` per step.
 
@@ -135,17 +152,8 @@ class _Strategy:
     """Per-group force strategy: MjData, initial states and one chunk of steps."""
 
     def __init__(self, plan: EnsemblePlan, threads: int) -> None:
-        cfg = plan.config
         self.plan = plan
-        if plan.train is not None and plan.force is ForceModel.LINEAR_ERROR:
-            self.gm, self.system = compiled_train(plan.train, cfg.timestep_s, cfg.integrator)
-        elif plan.train is not None:
-            self.gm, self.system = compiled_loaded_train(plan.train, cfg.timestep_s,
-                                                         cfg.integrator,
-                                                         plan.force is ForceModel.BACKLASH)
-        else:
-            self.gm, self.system = compiled_model(plan.params, cfg.timestep_s, cfg.integrator,
-                                                  plan.force is ForceModel.BACKLASH)
+        self.gm, self.system = self._compile(plan)
         m = self.gm.model
         self.J = self.system.mesh_J[0]
         self.J_mj = np.zeros(m.nv)
@@ -154,6 +162,12 @@ class _Strategy:
         self.Js_mj = np.zeros((self.system.n_mesh, m.nv))
         self.Js_mj[:, self.gm.qvel_index] = self.system.mesh_J
         self.datas = [mujoco.MjData(m) for _ in range(threads)]
+
+    def _compile(self, plan: EnsemblePlan):
+        cfg = plan.config
+        if plan.train is not None:
+            return compiled_train(plan.train, cfg.timestep_s, cfg.integrator)
+        return compiled_model(plan.params, cfg.timestep_s, cfg.integrator, False)
 
     def base_state(self) -> NDArray:
         m = self.gm.model
@@ -189,53 +203,54 @@ class _LinearError(_Strategy):
 
 
 class _TimeVarying(_Strategy):
+    """Every mesh's ``k_m(t) - k_mean_m`` through its actuator, the load and the error forces
+    in ``qfrc_applied`` (any model: :func:`compiled_loaded`)."""
+
     def __init__(self, plan: EnsemblePlan, threads: int) -> None:
         super().__init__(plan, threads)
         m = self.gm.model
-        names = ([ACTUATOR] if plan.train is None else
-                 [me.name + STIFFNESS_ACTUATOR_SUFFIX for me in plan.train.meshes])
-        self.acts = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in names]
+        self.acts = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a)
+                     for a in self.actuators]
         if min(self.acts) < 0:
-            raise KeyError(f"actuators {names!r} missing from the model")
-        self.act = self.acts[0]
+            raise KeyError(f"actuators {self.actuators!r} missing from the model")
         self.F_mj = np.zeros(m.nv)
         self.F_mj[self.gm.qvel_index] = plan.loaded.static_force
-        if plan.train is None:
-            self.k_mean, self.c_t = plan.params.k_t, plan.params.c_t
-        else:
-            self.k_mean = self.system.mesh_k.copy()
-            self.c_t = self.system.mesh_c.copy()
+        self.k_mean = self.system.mesh_k.copy()
+        self.c_t = self.system.mesh_c.copy()
+
+    def _compile(self, plan: EnsemblePlan):
+        cfg = plan.config
+        gm, system, self.actuators = compiled_loaded(plan.description, cfg.timestep_s,
+                                                     cfg.integrator,
+                                                     plan.force is ForceModel.BACKLASH)
+        return gm, system
 
     def k_step(self, c0: int, n: int) -> NDArray:
-        """The stiffness held over steps ``c0 .. c0 + n - 1``: its exact mean over each step
-        (a switch inside a step weighs in by the share of the step on each side); (n,) for
-        the pair, (n, nmesh) for a train."""
+        """The stiffness held over steps ``c0 .. c0 + n - 1``, (n, nmesh): each mesh's exact
+        mean over each step (a switch inside a step weighs in by the share of the step on
+        each side)."""
         ls, dt = self.plan.loaded, self.plan.config.timestep_s
         t = (c0 + np.arange(n)) * dt
-        if self.plan.train is None:
-            return step_average(ls.stiffness[0], t, dt, ls.mesh_frequency_hz)
         return np.stack([step_average(s, t, dt, f) for s, f in
                          zip(ls.stiffness, ls.mesh_frequencies_hz)], axis=1)
 
     def advance(self, state, c0, e, ed):
         n = e.shape[1] - 1
         k_step = self.k_step(c0, n)
-        if self.plan.train is None:
-            f_err = -(k_step * e[:, :n] + self.c_t * ed[:, :n])
-            ctrl = control_array(self.gm.model, self.act, k_step - self.k_mean,
-                                 self.F_mj + f_err[..., None] * self.J_mj)
-        else:  # e, ed: (R, n + 1, nmesh) (one mesh: (R, n + 1))
-            ee = e[:, :n] if e.ndim == 3 else e[:, :n, None]
-            eed = ed[:, :n] if ed.ndim == 3 else ed[:, :n, None]
-            f_err = -(k_step * ee + self.c_t * eed)  # (R, n, nmesh)
-            ctrl = control_array(self.gm.model, self.acts, k_step - self.k_mean,
-                                 self.F_mj + f_err @ self.Js_mj)
+        # e, ed: (R, n + 1, nmesh) (one mesh: (R, n + 1))
+        ee = e[:, :n] if e.ndim == 3 else e[:, :n, None]
+        eed = ed[:, :n] if ed.ndim == 3 else ed[:, :n, None]
+        f_err = -(k_step * ee + self.c_t * eed)  # (R, n, nmesh)
+        ctrl = control_array(self.gm.model, self.acts, k_step - self.k_mean,
+                             self.F_mj + f_err @ self.Js_mj)
         out, _ = mj_rollout.rollout(self.gm.model, self.datas, state, ctrl,
                                     control_spec=CONTROL_SPEC)
         return out
 
 
 class _Backlash(_TimeVarying):
+    """Every mesh's piecewise force through ``mjcb_passive`` (:class:`gearmj.sim.backlash.BacklashMeshes`)."""
+
     def __init__(self, plan: EnsemblePlan, threads: int) -> None:
         super().__init__(plan, 1)  # one MjData: the callback recognises it
         self.datas[0].qfrc_applied[:] = self.F_mj
@@ -243,14 +258,12 @@ class _Backlash(_TimeVarying):
 
     @contextlib.contextmanager
     def scope(self) -> Iterator[None]:
-        from gearmj.sim.backlash import BacklashMesh, BacklashMeshes, passive_callback
+        from gearmj.sim.backlash import BacklashMeshes, passive_callback
 
         d, ls = self.datas[0], self.plan.loaded
-        def make(prev):
-            if self.plan.train is None:
-                return BacklashMesh(d, self.J_mj, ls.backlash_m[0], self.c_t, prev)
-            return BacklashMeshes(d, self.Js_mj, ls.backlash_m, self.c_t, prev)
-        with _PASSIVE_LOCK, passive_callback(make) as mesh:
+        with _PASSIVE_LOCK, passive_callback(
+                lambda prev: BacklashMeshes(d, self.Js_mj, ls.backlash_m, self.c_t, prev)
+        ) as mesh:
             self.mesh = mesh
             try:
                 yield
@@ -261,7 +274,7 @@ class _Backlash(_TimeVarying):
         from gearmj.sim.backlash import step_chunk
 
         n = e.shape[1] - 1
-        if self.plan.train is not None and e.ndim == 2:  # a one-mesh train
+        if e.ndim == 2:  # one mesh
             e, ed = e[..., None], ed[..., None]
         return step_chunk(self.gm.model, self.datas[0], self.mesh, state, self.k_step(c0, n),
                           e, ed)

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
+from functools import partial
 
 import numpy as np
 from numpy.typing import NDArray
@@ -63,11 +64,13 @@ def mesh_realisations(spectra: Sequence[ErrorSpectrum], *, seed: int, index: int
     other mesh takes it (``shift=``).  The lines of all meshes then sit at ``(k + u) dw``, so
     over whole signal periods a linear output's mean square is one chi-square with 2 dof per
     bin (:func:`gearmj.sim.intervals.stationary_forms`); the amplitudes of different meshes
-    stay independent.  With one mesh this is :func:`realisation` exactly.
+    stay independent.  With one mesh this is :func:`realisation` exactly (the same stream;
+    the first mesh's excitation may draw its own signal, ``error_signal``, as there).
     """
     seqs = mesh_seed_sequences(seed, index, len(spectra))
-    first = synthesise(spectra[0], timestep_s=timestep_s, period_s=period_s,
-                       rng=np.random.default_rng(seqs[0]))
+    draw = getattr(spectra[0], "error_signal", None)  # an excitation that draws itself
+    first = (draw if draw is not None else partial(synthesise, spectra[0]))(
+        timestep_s=timestep_s, period_s=period_s, rng=np.random.default_rng(seqs[0]))
     return (first,) + tuple(
         synthesise(s, timestep_s=timestep_s, period_s=period_s,
                    rng=np.random.default_rng(q), shift=first.shift)
@@ -110,17 +113,21 @@ def stationary_state(system: LinearSystem,
 
 
 def mesh_signals(plan, ids: range) -> list[tuple]:
-    """The error signal of every mesh of rollouts ``ids`` of an ``EnsemblePlan``: the
-    pair's one stream (:func:`realisation`), one stream per mesh of a
-    train (:func:`mesh_realisations`), or, for an excitation that draws all meshes at once
-    (``mesh_error_signals``, a production gearbox), the rollout's own stream.  A loaded
+    """The error signal of every mesh of rollouts ``ids`` of an ``EnsemblePlan``.
+
+    A plan that names each mesh's excitation (``plan.mesh_spectra``: a train's, and every
+    loaded plan's) draws one stream per mesh (:func:`mesh_realisations`); a linear plan of
+    the packaged pair its one excitation from the rollout's stream (:func:`realisation`,
+    the same numbers); a train's excitation that draws all meshes at once
+    (``mesh_error_signals``, a production gearbox) takes the rollout's own stream.  A loaded
     plan's periodic mesh errors (``plan.loaded.mesh_errors``) are added to their meshes'
     signals (:class:`gearmj.sim.periodicerror.WithPeriodicError`)."""
-    if plan.train is None:
-        return [(realisation(plan.spectrum, plan.config, i),) for i in ids]
     cfg = plan.config
-    joint = getattr(plan.spectrum, "mesh_error_signals", None)
-    if joint is not None:   # one draw a rollout feeds every mesh (a production gearbox)
+    if not plan.mesh_spectra:
+        joint = getattr(plan.spectrum, "mesh_error_signals", None)
+        if joint is None or plan.train is None:
+            return [(realisation(plan.spectrum, cfg, i),) for i in ids]
+        # one draw a rollout feeds every mesh (a production gearbox)
         return [joint(timestep_s=cfg.timestep_s,
                       rng=np.random.default_rng(mesh_seed_sequences(cfg.seed, i, 1)[0]))
                 for i in ids]
