@@ -242,9 +242,12 @@ def _print(data: dict, run, case) -> None:
         f"{cv['degrees_of_freedom']} degrees of freedom)" if cv else ""))
     loss = data["contact_loss_fraction"]
     loss = loss if isinstance(loss, dict) else {m: loss for m in run.mesh_names}
+    stiff = ", ".join(f"{m} {s.stiffness[i].describe()['kind']} at "
+                      f"{s.mesh_frequencies_hz[i]:g} Hz"
+                      for s in (run.setup,) for i, m in enumerate(run.mesh_names))
     print(f"\n{data.get('train', 'packaged pair')}: {run.completed} rollouts x {run.n_steps} "
-          f"steps, {data['integrator']} dt={data['timestep_s']:g} s; contact-loss fraction "
-          + ", ".join(f"{m} {v:.4g}" for m, v in loss.items())
+          f"steps, {data['integrator']} dt={data['timestep_s']:g} s; mesh stiffness: {stiff}; "
+          "contact-loss fraction " + ", ".join(f"{m} {v:.4g}" for m, v in loss.items())
           + f"; {run.steps_per_second:,.0f} steps/s")
     if case is None:
         return
