@@ -64,7 +64,8 @@ class BacklashMeshes:
 
     def __init__(self, data: mujoco.MjData, J_mj: NDArray, backlash, c,
                  previous: Callable | None = None) -> None:
-        self.data, self.J = data, np.asarray(J_mj, float)
+        self.data, self.J = data, np.atleast_2d(np.asarray(J_mj, float))
+        self.rows = list(self.J)  # each mesh's direction, (nv,)
         self.B = [None if b is None else float(b) for b in backlash]
         self.c = [float(x) for x in c]
         self.previous = previous
@@ -76,17 +77,20 @@ class BacklashMeshes:
             if callable(self.previous):
                 self.previous(m, d)
             return
-        delta, rate = self.J @ d.qpos, self.J @ d.qvel
+        passive = d.qfrc_passive
+        delta, rate = (self.J @ d.qpos).tolist(), None  # the rates only once a mesh touches
         for i, B in enumerate(self.B):
-            s = float(delta[i]) + self.e[i]
+            s = delta[i] + self.e[i]
             if B is None or s > 0.0:
                 f = self.k[i] * s
             elif s < -B:
                 f = self.k[i] * (s + B)
             else:
                 continue
-            f += self.c[i] * (float(rate[i]) + self.ed[i])
-            d.qfrc_passive[:] -= f * self.J[i]
+            if rate is None:
+                rate = (self.J @ d.qvel).tolist()
+            f += self.c[i] * (rate[i] + self.ed[i])
+            passive -= f * self.rows[i]
 
 
 @contextlib.contextmanager
