@@ -181,11 +181,6 @@ def test_every_dof_and_force_in_the_json(capsys, cache, model, analysis):
 
 
 # ------------------------------------------------------------------ each against its reference
-def _t99(rollouts: int) -> float:
-    """Two-sided 99 % Student t quantile of a mean over ``rollouts`` rollouts."""
-    return float(sps.t.ppf(0.995, rollouts - 1))
-
-
 @pytest.mark.parametrize("model", MODELS)
 def test_analytic_against_the_stationary_mc(capsys, cache, model):
     """The MC's reference is the analytic command's figure (1e-12), and every output's
@@ -243,8 +238,8 @@ def test_lptv_runup_at_1800_rpm_is_the_lptv_method(capsys, cache, model):
 def test_lptv_against_the_loaded_mc(capsys, cache, model, analysis):
     """The loaded MC's reference is the LPTV command's SD of every output (1e-9).  With the
     random error (the pair) every output's ``z`` (the MC variance against the LPTV variance
-    widened by the predicted bias, Student t over the rollouts) lies within the two-sided
-    99 % limit; on the trains, run without an error, the rollouts are alike and the
+    widened by the predicted bias: its interval's Student-t statistic as a normal score)
+    lies within the two-sided 99 % normal limit; on the trains, run without an error, the rollouts are alike and the
     statistical check is tests/test_loaded_train.py's."""
     lp, mc = run(capsys, cache, model, "lptv"), run(capsys, cache, model, analysis)
     ref = {**lp["sd"], **lp.get("force_sd", {})}
@@ -255,9 +250,8 @@ def test_lptv_against_the_loaded_mc(capsys, cache, model, analysis):
     assert all(math.isfinite(sd[o]) and sd[o] > 0 for o in ref), sd
     assert set(mc["integrator_bias"]) == set(ref)
     if _loaded_error(model):
-        t = _t99(mc["rollouts"])
         for o, z in mc["z_sd"].items():
-            assert abs(z) <= t, (o, z, t)
+            assert abs(z) <= Z99, (o, z)
 
 
 def _per_mesh(data: dict, key: str) -> dict:
@@ -272,8 +266,8 @@ def _per_mesh(data: dict, key: str) -> dict:
 def test_backlash_mc_against_the_linear_mesh(capsys, cache, model, analysis):
     """A 20 um gap under 200 N m.  On the pair the drive flank never opens (static
     deflection about 8 um, the dynamic part a few tenths of a micrometre), so the LPTV
-    method of the linear mesh is the reference: every output within its two-sided 99 %
-    Student t limit.  On the trains (no error) each mesh reports its gap and its share of
+    method of the linear mesh is the reference: every output's normal-scaled ``z`` within
+    the two-sided 99 % limit.  On the trains (no error) each mesh reports its gap and its share of
     time out of contact."""
     mc = run(capsys, cache, model, analysis)
     assert "no backlash" in mc["lptv_reference"]
@@ -282,9 +276,8 @@ def test_backlash_mc_against_the_linear_mesh(capsys, cache, model, analysis):
     assert all(v == 2e-5 for v in gap.values())
     if _loaded_error(model):
         assert all(v == 0.0 for v in loss.values()), loss
-        t = _t99(mc["rollouts"])
         for o, z in mc["z_sd"].items():
-            assert abs(z) <= t, (o, z, t)
+            assert abs(z) <= Z99, (o, z)
 
 
 @pytest.mark.parametrize("model", MODELS)

@@ -16,29 +16,86 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["ROUNDOFF_SCATTER", "reference_keys", "sampling_keys", "sd_z", "window_share"]
+__all__ = ["ROUNDOFF_SCATTER", "interval_dof", "reference_keys", "sampling_keys", "sd_z",
+           "window_share"]
 
 
 #: relative scatter between rollouts below which they count as one orbit (round-off)
 ROUNDOFF_SCATTER = 1e-9
 
 
-def sd_z(value: float, ci95: tuple[float, float], reference: float, bias: float) -> float:
-    """``z`` of an SD against ``reference`` widened by its predicted relative variance bias.
+def sd_z(value: float, ci95: tuple[float, float], reference: float, bias: float, *,
+         dof: float, level: float = 0.95) -> float:
+    """Normal-scaled ``z`` of an SD against ``reference`` widened by its predicted relative
+    variance bias.
 
-    NaN without an interval (a single rollout), and where the rollouts do not scatter beyond
-    round-off (no random error: every rollout is the same orbit, so a ``z`` would divide a
-    deterministic difference by round-off).  The standard error is read off the 95 %
-    interval, ``(hi - lo) / (2 x 1.96)``; the reference becomes ``reference sqrt(1 + bias)``,
-    what the integrator is predicted to give.
+    The SD's interval is the square root of a Student-t interval of the variance,
+    ``V +- q s`` with ``q = t_dof^-1((1 + level) / 2)`` (the control-variate estimate's
+    ``R - 2`` degrees of freedom, the plain one's ``R - 1``).  The variance interval is
+    rebuilt from the SD bounds (``lo^2, hi^2``; where the lower bound was cut at 0, from
+    ``value^2`` and ``hi^2``), the reference becomes the variance ``reference^2 (1 + bias)``
+    the integrator is predicted to give, and ``t = (V - reference^2 (1 + bias)) / s`` goes
+    to the standard-normal score of the same tail probability
+    (:func:`gearmj.sim.stats.t_normal_score`).  So ``|z| > 2.576`` has probability 1 % for
+    any rollout count, and ``|z| <= 1.96`` exactly when the widened reference lies inside
+    the 95 % interval.
+
+    NaN without an interval (a single rollout), for an estimate cut at 0 with its lower
+    bound, and where the rollouts do not scatter beyond round-off (no random error: every
+    rollout is the same orbit, so a ``z`` would divide a deterministic difference by
+    round-off).
+
+    Parameters
+    ----------
+    value : float
+        The MC's SD [SI].
+    ci95 : tuple of float
+        Its interval at ``level`` [SI] (``None`` bounds: no interval).
+    reference : float
+        The reference SD [SI].
+    bias : float
+        Predicted relative bias of the MC's variance [dimensionless].
+    dof : float
+        Degrees of freedom of the variance interval's t law.
+    level : float
+        Coverage of ``ci95``.
+
+    Returns
+    -------
+    float
+        The normal score, or NaN (above).
     """
-    if ci95 is None or ci95[0] is None or ci95[1] is None:
+    from gearmj.sim.stats import t_interval_score
+
+    if ci95 is None or ci95[0] is None or ci95[1] is None or not dof > 0:
         return float("nan")  # one rollout: no interval
-    se = (ci95[1] - ci95[0]) / (2.0 * 1.959963984540054)
-    ref = reference * math.sqrt(max(1.0 + bias, 0.0))
-    if not se > ROUNDOFF_SCATTER * max(abs(value), abs(ref)):
+    lo, hi = float(ci95[0]), float(ci95[1])
+    if lo > 0.0:
+        v, v_lo = 0.5 * (lo * lo + hi * hi), lo * lo
+    elif value > 0.0:  # the lower bound was cut at 0: V - q s < 0
+        v = value * value
+        v_lo = 2.0 * v - hi * hi
+    else:
         return float("nan")
-    return float((value - ref) / se)
+    ref = reference * reference * max(1.0 + bias, 0.0)
+    # the SD's relative spread is half the variance's
+    if not hi * hi - v > 2.0 * ROUNDOFF_SCATTER * max(v, ref):
+        return float("nan")
+    return t_interval_score(v, v_lo, hi * hi, ref, dof, level=level)
+
+
+def interval_dof(data: dict) -> tuple[float, float]:
+    """Degrees of freedom of a loaded run's SD intervals: ``(DOFs, forces)``.
+
+    The DOFs' interval is the control-variate regression's (``R - 2``, the JSON's
+    ``control_variate.degrees_of_freedom``) where the run reports it, else Student's t over
+    the rollouts (``R - 1``); the forces' is always the latter.
+    """
+    plain = float(data["rollouts"] - 1)
+    cv = data.get("control_variate")
+    if data.get("sd_method") == "control variate" and cv:
+        return float(cv["degrees_of_freedom"]), plain
+    return plain, plain
 
 
 def window_share(run, bias) -> dict[str, float]:
@@ -136,6 +193,8 @@ def reference_keys(data: dict, run, case, ref, bias, *, gapped: bool) -> dict:
     sd = {**data["sd"], **data.get("force_sd", {})}
     ci = {**data["sd_ci95"], **data.get("force_sd_ci95", {})}
     outputs = list(run.dofs) + list(run.forces)
+    dof_nu, force_nu = interval_dof(data)
+    nu = {**{o: dof_nu for o in run.dofs}, **{o: force_nu for o in run.forces}}
     return {
         "lptv_sd": lptv_sd,
         "lptv_reference": ("LPTV method, linear mesh (no backlash)" if gapped
@@ -144,10 +203,13 @@ def reference_keys(data: dict, run, case, ref, bias, *, gapped: bool) -> dict:
         "sampling_bias_random": sampling or None,
         "sampling_bias_random_note": sampling_note,
         "z_sd": {o: sd_z(sd[o], ci[o], lptv_sd[o], relative.get(o, 0.0) + window.get(o, 0.0)
-                         + sampling.get(o, 0.0))
+                         + sampling.get(o, 0.0), dof=nu[o])
                  for o in outputs if o in sd and o in ci},
-        "z_sd_note": ("(MC sd - LPTV sd sqrt(1 + bias + window_bias_random + "
-                      "sampling_bias_random)) / standard error read off the 95 % interval; "
-                      "bias: the prediction over the kept window"),
+        "z_sd_note": (f"t = (MC variance - LPTV sd^2 (1 + bias + window_bias_random + "
+                      f"sampling_bias_random)) / the standard error of the 95 % Student-t "
+                      f"interval of the variance (the square of sd_ci95; {dof_nu:g} degrees "
+                      f"of freedom for the DOFs, {force_nu:g} for the forces), reported as "
+                      f"the standard-normal z of the same tail probability; bias: the "
+                      f"prediction over the kept window"),
         "meshes": case.meshes_json(dict(zip(ref.force_names, map(float, ref.force_mean)))),
         "dofs": list(run.dofs), "forces": list(run.forces)}

@@ -14,6 +14,11 @@ mean-square and variance intervals (a monotone map keeps the coverage).  Mean sq
 short rollouts are skewed, which Student's t does not see: :mod:`gearmj.sim.intervals` has
 the exact interval where the model allows it, and :func:`t_skew_warning` says when t's
 skew error matters.
+
+A ``z`` against such an interval is :func:`t_normal_score` of its t statistic: the standard
+normal quantile of the same tail probability under Student's t with the interval's degrees of
+freedom, so that ``|z| > 2.576`` happens 1 % of the time for any rollout count, and
+``|z| <= 1.96`` exactly when the value under test lies inside the 95 % interval.
 """
 
 from __future__ import annotations
@@ -24,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = ["StreamStats", "RolloutStats", "EnsembleFigure", "ensemble", "t_interval",
-           "t_skew_warning", "SKEW_TAIL_TOLERANCE"]
+           "t_normal_score", "t_interval_score", "t_skew_warning", "SKEW_TAIL_TOLERANCE"]
 
 #: largest extra miss probability of one tail of Student's t (Edgeworth) that passes silently
 SKEW_TAIL_TOLERANCE = 0.01
@@ -189,6 +194,73 @@ def t_interval(samples: NDArray, *, level: float = 0.95) -> tuple[NDArray, NDArr
     se = x.std(axis=0, ddof=1) / np.sqrt(r)
     q = _st.t.ppf(0.5 + level / 2, r - 1)
     return mean, mean - q * se, mean + q * se
+
+
+def t_normal_score(t: float | NDArray, dof: float) -> float | NDArray:
+    """Standard-normal score with the tail probability of a Student-t statistic.
+
+    ``z = -sign(t) Phi^-1(F_nu(-|t|))``, computed from the lower tail so that a far tail
+    keeps its digits: ``|t| = 22`` with 2 degrees of
+    freedom, two-sided ``p = 0.0021``, is ``|z| = 3.08``.  A tail below ``1e-300`` is read as
+    ``1e-300`` (``|z| = 37.0``, as :func:`gearmj.sim.intervals.pivot_z` caps it), so that the
+    score stays finite.
+
+    Parameters
+    ----------
+    t : float or ndarray
+        Student-t statistic(s) [dimensionless]; NaN stays NaN.
+    dof : float
+        Degrees of freedom ``nu > 0`` of its law.
+
+    Returns
+    -------
+    float or ndarray
+        The normal score(s), the shape of ``t``.
+    """
+    from scipy import special as _sp  # the ufuncs: a score costs microseconds
+
+    if not dof > 0:
+        raise ValueError(f"degrees of freedom {dof!r}: must be > 0")
+    x = np.asarray(t, float)
+    tail = np.maximum(_sp.stdtr(dof, -np.abs(x)), 1e-300)  # P(T <= -|t|), no cancellation
+    z = -np.sign(x) * _sp.ndtri(tail)
+    return float(z) if z.ndim == 0 else z
+
+
+def t_interval_score(value: float, lo: float, hi: float, expected: float, dof: float, *,
+                     level: float = 0.95) -> float:
+    """Normal score of ``expected`` against a Student-t interval ``value +- q s``.
+
+    The interval's own law gives its standard error, ``s = (hi - lo) / (2 q)`` with
+    ``q = t_nu^-1((1 + level) / 2)``; the statistic ``(value - expected) / s`` then goes
+    through :func:`t_normal_score`.  ``|z| <= Phi^-1((1 + level) / 2)`` exactly when
+    ``expected`` lies inside ``[lo, hi]``.
+
+    Parameters
+    ----------
+    value : float
+        The estimate, the interval's centre [any unit].
+    lo, hi : float
+        The interval's bounds [the unit of ``value``], ``hi > lo``.
+    expected : float
+        The value under test [the unit of ``value``].
+    dof : float
+        Degrees of freedom of the interval's t law.
+    level : float
+        The interval's coverage.
+
+    Returns
+    -------
+    float
+        The normal score; NaN for an empty interval.
+    """
+    from scipy import special as _sp
+
+    q = float(_sp.stdtrit(dof, 0.5 + level / 2))
+    s = (hi - lo) / (2.0 * q)
+    if not s > 0:
+        return float("nan")
+    return float(t_normal_score((value - expected) / s, dof))
 
 
 def ensemble(samples_ms: NDArray, *, root: bool) -> list[EnsembleFigure]:
