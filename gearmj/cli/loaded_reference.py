@@ -14,8 +14,6 @@ piecewise-constant stiffness switches).
 
 from __future__ import annotations
 
-import math
-
 __all__ = ["ROUNDOFF_SCATTER", "interval_dof", "reference_keys", "sampling_keys", "sd_z",
            "window_share"]
 

@@ -200,10 +200,9 @@ def t_normal_score(t: float | NDArray, dof: float) -> float | NDArray:
     """Standard-normal score with the tail probability of a Student-t statistic.
 
     ``z = -sign(t) Phi^-1(F_nu(-|t|))``, computed from the lower tail so that a far tail
-    keeps its digits: ``|t| = 22`` with 2 degrees of
-    freedom, two-sided ``p = 0.0021``, is ``|z| = 3.08``.  A tail below ``1e-300`` is read as
-    ``1e-300`` (``|z| = 37.0``, as :func:`gearmj.sim.intervals.pivot_z` caps it), so that the
-    score stays finite.
+    keeps its digits: ``|t| = 22`` with 2 degrees of freedom, two-sided ``p = 0.0021``, is
+    ``|z| = 3.08``.  A tail below ``1e-300`` is read as ``1e-300`` (``|z| = 37.0``, as
+    :func:`gearmj.sim.intervals.pivot_z` caps it), so that the score stays finite.
 
     Parameters
     ----------
