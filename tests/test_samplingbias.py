@@ -132,6 +132,27 @@ def test_readme_every_output_z_within_its_99_limit(readme_small):
     assert "sampling_bias_random" in d["z_sd_note"]
 
 
+def test_readme_z_is_the_normal_score_of_the_variance_t_statistic(readme_small):
+    """Every output's ``z_sd`` rebuilt from the JSON alone with scipy's own laws: the
+    variance interval (the square of ``sd_ci95``) is Student t with the note's degrees of
+    freedom (R - 2 = 2 for the controlled DOFs, R - 1 = 3 for the forces), its t statistic
+    of the LPTV variance widened by every bias key, and the normal quantile of its CDF."""
+    d = readme_small
+    assert d["sd_method"] == "control variate" and d["rollouts"] == 4
+    assert "2 degrees of freedom for the DOFs, 3 for the forces" in d["z_sd_note"]
+    sd, ci = {**d["sd"], **d["force_sd"]}, {**d["sd_ci95"], **d["force_sd_ci95"]}
+    for o, z in d["z_sd"].items():
+        nu = 2 if o in d["dofs"] else 3
+        bias = (d["integrator_bias"][o] + d["integrator_bias_window"].get(o, 0.0)
+                + (d["window_bias_random"] or {}).get(o, 0.0) + d["sampling_bias_random"][o])
+        lo, hi = ci[o][0] ** 2, ci[o][1] ** 2
+        assert ci[o][0] > 0, o  # the interval's lower bound is not cut here
+        s = (hi - lo) / (2.0 * sps.t.ppf(0.975, nu))
+        t = (0.5 * (lo + hi) - d["lptv_sd"][o] ** 2 * (1.0 + bias)) / s
+        assert z == pytest.approx(float(sps.norm.ppf(sps.t.cdf(t, nu))), rel=1e-9, abs=1e-12), o
+        assert 0.5 * (lo + hi) == pytest.approx(sd[o] ** 2, rel=1e-12), o
+
+
 def test_the_run_own_random_orbit_agrees_with_the_sampled_lptv_variance(pair_form):
     """The random part exactly as the run computes it (step maps, midpoint errors, its grid:
     :mod:`gearmj.sim.randomorbit`) against the continuous LPTV random variance on the same
