@@ -358,9 +358,10 @@ def test_every_model_reports_the_whole_orbit_bias_and_its_window_part(capsys, ca
     its ``z_sd`` takes their sum (with the random part's window and sampling shares): the
     ``z`` recomputed from the JSON's own figures is the reported one (to a few units in the
     last place: the same formula on the same numbers, summed in another order)."""
-    from gearmj.cli.loaded_reference import sd_z
+    from gearmj.cli.loaded_reference import interval_dof, sd_z
 
     mc = run(capsys, cache, model, analysis)
+    dof_nu, force_nu = interval_dof(mc)
     whole, window = mc["integrator_bias"], mc["integrator_bias_window"]
     outputs = set(mc["dofs"]) | set(mc["forces"])
     assert set(whole) == set(window) == outputs
@@ -370,6 +371,7 @@ def test_every_model_reports_the_whole_orbit_bias_and_its_window_part(capsys, ca
     shares = [mc.get("window_bias_random") or {}, mc.get("sampling_bias_random") or {}]
     for o, z in mc["z_sd"].items():
         b = whole[o] + window[o] + sum(x.get(o, 0.0) for x in shares)
-        want = sd_z(sd[o], ci[o], mc["lptv_sd"][o], b)
+        want = sd_z(sd[o], ci[o], mc["lptv_sd"][o], b,
+                    dof=dof_nu if o in mc["dofs"] else force_nu)
         assert (z is None and not math.isfinite(want)) or z == pytest.approx(want, rel=1e-9,
                                                                               abs=1e-12), (o, z)
