@@ -21,7 +21,6 @@ from gearmj.analytic.description.files import load_train
 from gearmj.sim.runner import run_plans
 from gearmj.sim.ensemble import MonteCarloConfig, plan_ensemble
 from gearmj.io.output import atomic_write_text
-from gearmj.sim.multimesh import plan_train
 
 HERE = Path(__file__).resolve().parent
 WHITE = band_limited_white(0.0, 200.0, sd_m=1e-6)
@@ -46,7 +45,7 @@ def main() -> None:
                            threads=a.threads)
     train = load_train(HERE.parent / "examples" / "two_stage.toml")
     cases = {"pair": plan_ensemble(WHITE, cfg),
-             "two_stage": plan_train(train, (WHITE, WHITE), cfg)}
+             "two_stage": plan_ensemble((WHITE, WHITE), cfg, model=train)}
     out = {}
     for name, plan in cases.items():
         bare = dataclasses.replace(plan, outputs=None)

@@ -168,7 +168,7 @@ def _point_plan(case: PointCase):
     dt = min(DEFAULT_TIMESTEP_S, 0.8 * stability_limit_s(gm, system, Integrator.RK4))
     cfg = MonteCarloConfig(rollouts=case.rollouts, duration_s=case.duration_s, timestep_s=dt,
                            seed=case.seed, trace_s=case.trace_s, start=case.start)
-    return plan_ensemble(case.spectrum, cfg, params=case.params), mean_square(system, case.spectrum)
+    return plan_ensemble(case.spectrum, cfg, model=case.params), mean_square(system, case.spectrum)
 
 
 def mc_points(cases: Sequence[PointCase], *, executor: Executor | None = None) -> list[McPoint]:

@@ -19,7 +19,7 @@ from gearmj.analytic.description.files import load_train
 from gearmj.analytic.lti.assembly import mesh_spectra, train_force_outputs
 from gearmj.sim.ensemble import MonteCarloConfig
 from gearmj.sim.results import summarise
-from gearmj.sim.multimesh import run_train_ensemble
+from gearmj.sim.ensemble import run_ensemble
 from gearmj.sim.strategies import compiled_train
 
 from .cases import ReportSize, case_seed, log
@@ -60,7 +60,7 @@ def two_stage(size: ReportSize, seed: int, *, executor: "Executor | None" = None
     an = mean_square(system, spectra)
     fa = output_mean_square(system, forces, spectra)
     log(f"gear train {EXAMPLE}: MC {cfg.rollouts} x {cfg.duration_s} s")
-    run = run_train_ensemble(train, spectra, cfg, executor=executor)
+    run = run_ensemble(spectra, cfg, model=train, executor=executor)
     result = summarise(run, analytic_rms=dict(zip(an.dofs, map(float, an.rms))),
                        analytic_force_rms=dict(zip(fa.names, map(float, fa.rms))))
     n = run.completed

@@ -160,7 +160,7 @@ def _zero_error_trace(p: GearParams, size: ReportSize, *,
     spec = band_limited_white(*BAND, sd_m=0.0)
     cfg = MonteCarloConfig(rollouts=1, duration_s=size.trace_s, transient_s=0.0,
                            trace_s=size.trace_s, start=Start.REST, seed=0)
-    run = run_ensemble(spec, cfg, model=build_model(p), executor=executor)
+    run = run_ensemble(spec, cfg, model=p, executor=executor)
     y1 = run.trace[:, run.dofs.index("y1")]
     return {"t_s": run.trace_t_s.tolist(), "y1": y1.tolist(),
             "max_abs_y1_m": float(np.max(np.abs(y1))),

@@ -319,7 +319,7 @@ def test_design_report_ensembles_identical_on_cluster(cluster):
     from gearmj.analytic.excitation.production import production_model
     from gearmj.analytic.lti.outputs import combine, dof_outputs
     from gearmj.sim.batchcheck import plan_production
-    from gearmj.sim.multimesh import plan_train
+    from gearmj.sim.ensemble import plan_ensemble
     from gearmj.sim.strategies import compiled_train
     from gearmj.model.template import Integrator
     from gearmj.analytic.lti.assembly import train_force_outputs
@@ -328,9 +328,10 @@ def test_design_report_ensembles_identical_on_cluster(cluster):
     _, system = compiled_train(train, 1e-5, Integrator.RK4)
     forces = train_force_outputs(train, system)
     spectra = (band_limited_white(0.0, 400.0, sd_m=1e-6), band_limited_white(0.0, 300.0, sd_m=2e-6))
-    plans = [plan_train(train, spectra, MonteCarloConfig(rollouts=3, duration_s=0.03, seed=s,
-                                                         threads=1),
-                        outputs=combine(dof_outputs(system), forces)) for s in (4, 5)]
+    plans = [plan_ensemble(spectra, MonteCarloConfig(rollouts=3, duration_s=0.03, seed=s,
+                                                     threads=1),
+                           model=train, outputs=combine(dof_outputs(system), forces))
+             for s in (4, 5)]
     model = production_model(train_gear_specs(train), 7, n_mesh=len(train.meshes))
     plans.append(plan_production(model, 1800.0, train, rollouts=2, seed=6, outputs=forces,
                                  threads=1))

@@ -214,13 +214,13 @@ def test_stationary_forms_of_a_train_run_are_the_one_grid_weights(train_case):
     :func:`rollout_forms` of the one-grid weights (DOFs and forces, each mesh's FRF by the
     direct solve), and a spectrum count other than the mesh count is refused."""
     from gearmj.analytic.lti.frf import frequency_response
-    from gearmj.sim.multimesh import run_train_ensemble
+    from gearmj.sim.ensemble import run_ensemble
 
     train = load_train(EXAMPLES / "two_stage.toml")
     system = train_system(train)
     forces = train_force_outputs(train, system)
     cfg = MonteCarloConfig(rollouts=2, duration_s=0.1, transient_s=0.0, seed=4)
-    run = run_train_ensemble(train, SPECTRA, cfg)
+    run = run_ensemble(SPECTRA, cfg, model=train)
     got = iv.stationary_forms(system, SPECTRA, run, outputs=forces)
     assert got.reason == "" and got.dofs is not None and got.forces is not None
 

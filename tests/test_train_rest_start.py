@@ -32,7 +32,7 @@ from gearmj.model.template import Integrator
 from gearmj.sim.bias import one_step_map
 from gearmj.sim.ensemble import MonteCarloConfig, Start
 from gearmj.sim.integrator import default_transient_s
-from gearmj.sim.multimesh import run_train_ensemble
+from gearmj.sim.ensemble import run_ensemble
 from gearmj.sim.streams import mesh_realisations, stationary_state
 from gearmj.sim.strategies import compiled_train
 
@@ -54,7 +54,7 @@ def runs(two_stage):
         cfg = MonteCarloConfig(rollouts=4, duration_s=0.32, seed=7, threads=2,
                                trace_s=0.05 if start is Start.REST else 0.3, start=start,
                                transient_s=None if start is Start.REST else 0.0)
-        out[start] = run_train_ensemble(two_stage, (WHITE, WHITE), cfg)
+        out[start] = run_ensemble((WHITE, WHITE), cfg, model=two_stage)
     return out
 
 

@@ -1,4 +1,4 @@
-"""Monte Carlo of a gear train with several meshes (gearmj.sim.multimesh and the kernel).
+"""Monte Carlo of a gear train with several meshes (gearmj.sim.ensemble and the kernel).
 
 * The threaded, chunked kernel equals a plain Python ``mj_step`` loop bit for bit for the
   two-stage train (two meshes, one error stream each, forces summed into qfrc_applied), for
@@ -29,7 +29,7 @@ from gearmj.cli.main import main
 from gearmj.sim.runner import run_plans
 from gearmj.sim.meshforces import error_qfrc
 from gearmj.sim.ensemble import MonteCarloConfig, Start, realisation
-from gearmj.sim.multimesh import plan_train, run_train_ensemble
+from gearmj.sim.ensemble import plan_ensemble, run_ensemble
 from gearmj.sim.streams import mesh_realisations, stationary_state
 from gearmj.sim.strategies import compiled_train
 
@@ -76,7 +76,7 @@ def test_two_mesh_rollout_equals_plain_mj_step_loop(two_stage, start):
     spectra = (WHITE, COLOURED)
     cfg = MonteCarloConfig(rollouts=2, duration_s=0.02, transient_s=0.0, seed=3, threads=2,
                            chunk_steps=333, trace_s=0.02, start=start)
-    run = run_train_ensemble(two_stage, spectra, cfg)
+    run = run_ensemble(spectra, cfg, model=two_stage)
     x, f_ms = _reference(two_stage, spectra, cfg, run, start)
     assert run.trace.shape == x.shape
     assert np.array_equal(run.trace, x)
@@ -103,10 +103,10 @@ def test_same_seed_same_train_numbers_for_any_threads_and_chunks(two_stage, thre
                                                                  group):
     base = dict(rollouts=4, duration_s=0.1, seed=5, transient_s=0.02)
     spectra = (WHITE, COLOURED)
-    ref = run_train_ensemble(two_stage, spectra, MonteCarloConfig(**base, threads=2,
-                                                                   chunk_steps=20000))
-    got = run_train_ensemble(two_stage, spectra, MonteCarloConfig(
-        **base, threads=threads, chunk_steps=chunk, group=group))
+    ref = run_ensemble(spectra, MonteCarloConfig(**base, threads=2, chunk_steps=20000),
+                       model=two_stage)
+    got = run_ensemble(spectra, MonteCarloConfig(
+        **base, threads=threads, chunk_steps=chunk, group=group), model=two_stage)
     for field in ("mean", "mean_square", "variance", "psd_m2_per_rad_s"):
         assert np.array_equal(getattr(got.stats, field), getattr(ref.stats, field)), field
         assert np.array_equal(getattr(got.force_stats, field),
@@ -118,8 +118,9 @@ def test_same_seed_same_train_numbers_for_any_threads_and_chunks(two_stage, thre
 def test_train_plan_identical_on_dask_cluster(two_stage):
     from gearmj.execution.dask_cluster import connect
 
-    plan = plan_train(two_stage, (WHITE, COLOURED),
-                      MonteCarloConfig(rollouts=3, duration_s=0.05, seed=4, threads=1))
+    plan = plan_ensemble((WHITE, COLOURED),
+                         MonteCarloConfig(rollouts=3, duration_s=0.05, seed=4, threads=1),
+                         model=two_stage)
     ref = run_plans([plan])[0]
     with connect("local:2", rollouts_per_task=1) as ex:
         got = run_plans([plan], executor=ex)[0]
@@ -148,7 +149,7 @@ def test_different_mesh_spectra_combine_bias_per_mesh(two_stage):
     spectra = (wide, COLOURED)
     cfg = MonteCarloConfig(rollouts=24, duration_s=0.1, transient_s=0.0, seed=8,
                            bias_bound=None, start=Start.STATIONARY)
-    plan = plan_train(two_stage, spectra, cfg)
+    plan = plan_ensemble(spectra, cfg, model=two_stage)
     b = plan.integrator_bias
     assert b is not None and b.dofs == plan.dofs and np.all(np.isfinite(b.relative))
     run = run_plans([plan])[0]
@@ -182,8 +183,8 @@ def test_per_mesh_bias_equals_whole_train_bias_for_equal_spectra(two_stage):
     wide = band_limited_white(0.0, 2000.0, sd_m=1e-6)
     twin = band_limited_white(0.0, 2000.0, sd_m=1e-6)
     cfg = MonteCarloConfig(rollouts=1, duration_s=0.1, bias_bound=None)
-    whole = plan_train(two_stage, (wide, wide), cfg).integrator_bias.relative
-    per_mesh = plan_train(two_stage, (wide, twin), cfg).integrator_bias.relative
+    whole = plan_ensemble((wide, wide), cfg, model=two_stage).integrator_bias.relative
+    per_mesh = plan_ensemble((wide, twin), cfg, model=two_stage).integrator_bias.relative
     assert np.max(np.abs(whole)) > 1e-4
     np.testing.assert_allclose(per_mesh, whole, rtol=1e-6)
 
@@ -192,7 +193,7 @@ def test_train_ensemble_agrees_with_analytic_on_bearings(two_stage):
     """Bearing DOFs and bearing forces within 3.5 SE of their own ensemble plus the bias."""
     spectra = (WHITE, WHITE)
     cfg = MonteCarloConfig(rollouts=8, duration_s=0.5, seed=3, threads=2)
-    run = run_train_ensemble(two_stage, spectra, cfg)
+    run = run_ensemble(spectra, cfg, model=two_stage)
     system = train_system(two_stage)
     exact = mean_square(system, spectra).mean_square
     forces = output_mean_square(system, train_force_outputs(two_stage, system), spectra)
@@ -281,8 +282,9 @@ def test_train_timestep_beyond_its_own_stability_limit_is_refused(two_stage):
 
     # the limit comes from the train's own extracted system: about 13.37 us for RK4
     with pytest.raises(InputError, match="stability limit"):
-        plan_train(two_stage, (WHITE, WHITE),
-                   MonteCarloConfig(rollouts=1, duration_s=0.01, timestep_s=1.36e-5))
+        plan_ensemble((WHITE, WHITE),
+                      MonteCarloConfig(rollouts=1, duration_s=0.01, timestep_s=1.36e-5),
+                      model=two_stage)
 
 
 def test_train_divergence_is_detected_not_returned(two_stage):
@@ -291,4 +293,4 @@ def test_train_divergence_is_detected_not_returned(two_stage):
     cfg = MonteCarloConfig(rollouts=2, duration_s=0.05, transient_s=0.0, timestep_s=2.0e-5,
                            check_stability=False, chunk_steps=500)
     with pytest.raises(SimulationDiverged):
-        run_train_ensemble(two_stage, (WHITE, WHITE), cfg)
+        run_ensemble((WHITE, WHITE), cfg, model=two_stage)

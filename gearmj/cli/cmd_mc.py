@@ -156,7 +156,7 @@ def _ensemble_packaged(args: argparse.Namespace, measured: bool, bar_for) -> int
     force_map = pair_force_outputs(params, system)
     forces = output_mean_square(system, force_map, spectrum)
     with executor_from(args) as executor:
-        run = run_ensemble(spectrum, config, model=gm, progress=bar, executor=executor)
+        run = run_ensemble(spectrum, config, model=gm.params, progress=bar, executor=executor)
     result = summarise(run, analytic_rms=dict(zip(analytic.dofs, map(float, analytic.rms))),
                        analytic_force_rms=dict(zip(forces.names, map(float, forces.rms))),
                        forms=stationary_forms(system, spectrum, run, outputs=force_map))
@@ -197,7 +197,6 @@ def _ensemble_described(args: argparse.Namespace, bar_for) -> int:
     InputError
         For a bad description, options the description does not take, or refused run inputs.
     """
-    from gearmj.sim.multimesh import run_train_ensemble
     from gearmj.sim.strategies import compiled_train
 
     if args.duration is None:
@@ -217,8 +216,8 @@ def _ensemble_described(args: argparse.Namespace, bar_for) -> int:
     analytic = mean_square(choice.system, spectra)
     forces = output_mean_square(choice.system, choice.forces, spectra)
     with executor_from(args) as executor:
-        run = run_train_ensemble(choice.train, spectra, config, progress=bar_for(config),
-                                 executor=executor)
+        run = run_ensemble(spectra, config, model=choice.train, progress=bar_for(config),
+                           executor=executor)
     result = summarise(run, analytic_rms=dict(zip(analytic.dofs, map(float, analytic.rms))),
                        analytic_force_rms=dict(zip(forces.names, map(float, forces.rms))),
                        forms=stationary_forms(choice.system, spectra, run,

@@ -247,7 +247,6 @@ def _confirm(args: argparse.Namespace, table, error_sd_of, band: tuple[float, fl
     from gearmj.sim.bias import DEFAULT_BIAS_BOUND
     from gearmj.sim.ensemble import MonteCarloConfig, plan_ensemble
     from gearmj.sim.integrator import DEFAULT_TIMESTEP_S
-    from gearmj.sim.multimesh import plan_train
     from gearmj.sim.strategies import compiled_train
     from gearmj.sim.results import summarise
 
@@ -256,12 +255,12 @@ def _confirm(args: argparse.Namespace, table, error_sd_of, band: tuple[float, fl
         system = extract_system(compiled)
 
         def plan(spectra, cfg):
-            return plan_ensemble(spectra[0], cfg, params=compiled.params)
+            return plan_ensemble(spectra, cfg, model=compiled.params)
     else:
         compiled, system = compiled_train(train, DEFAULT_TIMESTEP_S, Integrator.RK4)
 
         def plan(spectra, cfg):
-            return plan_train(train, spectra, cfg, outputs=forces)
+            return plan_ensemble(spectra, cfg, model=train, outputs=forces)
     plans, rows, seeds, steps = [], [], [], []
     for c in args.confirm:  # every class is one plan; all are submitted together
         row = table.row(c)

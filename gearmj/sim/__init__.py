@@ -15,10 +15,11 @@ downwards:
   model cache (``strategies``), and ``kernel.simulate_group``;
 * the join of groups into runs (``runs``) and the executor protocol with the in-process
   executor and ``run_plans`` (``runner``);
-* the front-ends that check a user's inputs into plans and run them: ``ensemble``,
+* the front-ends that check a user's inputs into plans and run them: ``ensemble`` (the one
+  linear-error plan, stationary or production, of a train or the packaged pair),
   ``loadedmeshes`` (the one loaded plan, of a train or the packaged pair) with ``loaded`` (its
   front-end for the pair at a ``LoadedConfig``) and ``loadedstep`` (the loaded step choice),
-  ``multimesh``, ``batchcheck``, ``measured``.
+  ``batchcheck``, ``measured``.
 
 A front-end takes an ``executor`` (any :class:`gearmj.sim.runner.Executor`; default in
 process) and never imports :mod:`gearmj.execution`: the command line or the caller picks

@@ -42,11 +42,11 @@ from gearmj.sim.integrator import DEFAULT_TIMESTEP_S
 from gearmj.analytic.description.params import GearParams
 from gearmj.model.template import Integrator
 from gearmj.sim.config import MonteCarloConfig, Progress, Start, window
-from gearmj.sim.ensemble import check_signal_grid, resolve_start
+from gearmj.sim.ensemble import plan_ensemble
 from gearmj.sim.linesignal import ProductionExcitation, production_timestep_s
-from gearmj.sim.plan import EnsemblePlan, ForceModel, MonteCarloRun
+from gearmj.sim.plan import EnsemblePlan, MonteCarloRun
 from gearmj.sim.runner import Executor, run_plans
-from gearmj.sim.strategies import compiled_model, compiled_train
+from gearmj.sim.strategies import compiled_linear
 
 __all__ = ["PERCENTS", "MAX_WHOLE_PERIOD_S", "ProductionCheck", "order_statistic_interval",
            "production_window", "run_production", "plan_production", "production_check"]
@@ -263,21 +263,7 @@ def plan_production(model: ProductionModel, speed_rpm: float, target: "GearParam
                            timestep_s=dt, integrator=integrator, threads=threads, seed=seed,
                            chunk_steps=chunk_steps, signal_period_s=span,
                            start=Start.STATIONARY)
-    train = target if isinstance(target, Train) else None
-    if train is not None:
-        gm, system = compiled_train(train, dt, integrator)
-    else:
-        gm, system = compiled_model(target, dt, integrator, False)
-    if system.n_mesh != model.n_mesh:
-        raise InputError(f"the production model has {model.n_mesh} meshes, the model "
-                         f"{system.n_mesh}")
-    cfg, _ = resolve_start(cfg, gm, system)
-    check_signal_grid(cfg, [exc])
-    n_steps = int(round(cfg.duration_s / dt))
-    first_kept, block = window(cfg, n_steps)
-    return EnsemblePlan(exc, cfg, None if train is not None else target,
-                        ForceModel.LINEAR_ERROR, system.dofs, n_steps, first_kept, block,
-                        train=train, outputs=outputs)
+    return plan_ensemble(exc, cfg, model=target, outputs=outputs)
 
 
 def production_check(model: ProductionModel, speed_rpm: float, target: "GearParams | Train",
@@ -289,9 +275,7 @@ def production_check(model: ProductionModel, speed_rpm: float, target: "GearPara
     cfg = run.config
     if isinstance(getattr(target, "params", None), GearParams):   # a compiled GearModel
         target = target.params
-    system = (compiled_train(target, cfg.timestep_s, cfg.integrator)[1]
-              if isinstance(target, Train) else
-              compiled_model(target, cfg.timestep_s, cfg.integrator, False)[1])
+    system = compiled_linear(target, cfg.timestep_s, cfg.integrator)[1]
     ms = run.stats.mean_square
     if outputs is not None and run.force_stats is not None:
         ms = np.concatenate([ms, run.force_stats.mean_square], axis=1)

@@ -22,8 +22,9 @@ of two (:func:`gearmj.sim.guards.amplitude_scale`; exact for the linear model), 
 cannot trip MuJoCo's divergence check.  The step is checked against the predicted integrator
 bias of the band (:mod:`gearmj.sim.bias`, :attr:`MonteCarloConfig.bias_bound`).
 
-Structure: :func:`plan_ensemble` checks the inputs and resolves them into a picklable
-:class:`gearmj.sim.plan.EnsemblePlan`; :func:`gearmj.sim.kernel.simulate_group` simulates a
+Structure: :func:`plan_ensemble` checks the inputs of any model (the packaged pair's
+parameters or a train's description, :func:`gearmj.sim.strategies.compiled_linear`) and
+resolves them into a picklable :class:`gearmj.sim.plan.EnsemblePlan`; :func:`gearmj.sim.kernel.simulate_group` simulates a
 block of rollouts of a plan; an executor (:mod:`gearmj.sim.runner`: in process by default, or
 any other that implements its protocol, such as Dask's) runs the blocks and
 :func:`gearmj.sim.runner.run_plans` joins them in rollout order.  :func:`run_ensemble` is that
@@ -45,19 +46,19 @@ import dataclasses
 import numpy as np
 
 from gearmj.analytic.description.params import GearParams
+from gearmj.analytic.description.schema import Train
 from gearmj.analytic.errors import InputError
 from gearmj.analytic.excitation.spectra import ErrorSpectrum
-from gearmj.analytic.lti.outputs import pair_force_outputs
+from gearmj.analytic.lti.assembly import train_force_outputs
+from gearmj.analytic.lti.outputs import OutputMap, pair_force_outputs
 
-from gearmj.sim.config import LoadedConfig, MonteCarloConfig, Progress, Start, window
-from gearmj.model.template import GearModel
+from gearmj.sim.config import MonteCarloConfig, Progress, Start, window
 from gearmj.sim.guards import SimulationDiverged, amplitude_scale, check_bias
 from gearmj.sim.integrator import default_transient_s, implicit_damping, stability_limit_s
-from gearmj.sim.loaded import plan_loaded
 from gearmj.sim.plan import EnsemblePlan, ForceModel, MonteCarloRun
 from gearmj.sim.runner import Executor, run_plans
 from gearmj.sim.streams import realisation
-from gearmj.sim.strategies import compiled_model
+from gearmj.sim.strategies import compiled_linear
 
 __all__ = ["MonteCarloConfig", "MonteCarloRun", "SimulationDiverged", "Start", "run_ensemble",
            "resolve_start", "check_signal_grid", "plan_ensemble", "window", "realisation",
@@ -140,81 +141,121 @@ def check_signal_grid(config: MonteCarloConfig, spectra, names=None) -> None:
                          f"{config.period_s / dt:.3g} samples per rollout: raise the timestep")
 
 
-def plan_ensemble(spectrum: ErrorSpectrum, config: MonteCarloConfig, *,
-                  params: GearParams | None = None, loaded: LoadedConfig | None = None
-                  ) -> EnsemblePlan:
-    """Check the inputs and resolve them into a picklable plan for :func:`gearmj.sim.kernel.simulate_group`.
+def _mesh_excitations(excitation, n_mesh: int, source: str) -> tuple:
+    """The excitation of every mesh; ``()`` for one that draws all meshes at once."""
+    drawn = getattr(excitation, "n_mesh", None)  # a production gearbox feeds its own meshes
+    if drawn is not None and drawn != n_mesh:
+        raise InputError(f"the production model has {drawn} meshes, the model {n_mesh}")
+    if isinstance(excitation, ErrorSpectrum) or hasattr(excitation, "error_signal"):
+        if n_mesh == 1:
+            return (excitation,)
+        if not hasattr(excitation, "mesh_error_signals"):
+            raise InputError(f"1 error spectrum for the {n_mesh} meshes of {source}")
+        return ()  # one draw a rollout feeds every mesh (a production gearbox)
+    spectra = tuple(excitation)
+    if len(spectra) != n_mesh:
+        raise InputError(f"{len(spectra)} error spectra for the {n_mesh} meshes of {source}")
+    if not all(isinstance(s, ErrorSpectrum) for s in spectra) and n_mesh > 1:
+        raise InputError(f"one error spectrum per mesh of {source}: a line excitation "
+                         "drives every mesh at once")
+    return spectra
+
+
+def plan_ensemble(excitation, config: MonteCarloConfig, *,
+                  model: GearParams | Train | None = None,
+                  outputs: OutputMap | None = None) -> EnsemblePlan:
+    """Check the inputs of the linear-error force model and resolve them into a picklable plan.
+
+    The one planner of a stationary or production Monte Carlo, for any model: the packaged
+    pair is the one-mesh case, a train's description any number of meshes.  Mesh ``m`` of
+    rollout ``i`` draws from its own stream (:func:`gearmj.sim.meshforces.mesh_seed_sequences`;
+    with one mesh the rollout's own, ``SeedSequence(seed).spawn(R)[i]``).
 
     Parameters
     ----------
-    spectrum : ErrorSpectrum
-        Error PSD (two-sided per rad/s inside).
+    excitation : ErrorSpectrum, sequence of ErrorSpectrum, or a line excitation
+        One error PSD per mesh (two-sided per rad/s), in the model's mesh order; a single
+        PSD for a one-mesh model; or an excitation that draws each rollout's signal itself
+        (``error_signal``: a production gearbox, :class:`gearmj.sim.linesignal.ProductionExcitation`,
+        or a measured record), which for several meshes must draw them all at once
+        (``mesh_error_signals`` and ``n_mesh``).
     config : MonteCarloConfig
         Ensemble size, duration, integrator, threads and seed.
-    params : GearParams, optional
-        The model description (Table 1 by default).
-    loaded : LoadedConfig, optional
-        Time-varying stiffness, torques, backlash (:func:`gearmj.sim.loaded.plan_loaded`).
+    model : GearParams or Train, optional
+        The packaged pair's parameters (Table 1 by default) or a train's description.
+    outputs : OutputMap, optional
+        Outputs streamed beside the DOFs [N]; default for PSDs: every bearing and mesh force
+        (:func:`gearmj.analytic.lti.outputs.pair_force_outputs`,
+        :func:`gearmj.analytic.lti.assembly.train_force_outputs`); for a line excitation none.
 
     Returns
     -------
     EnsemblePlan
-        The model description, the resolved configuration, the spectrum and the force model.
+        The model description, the resolved configuration, the excitation of every mesh
+        (divided by the plan's ``amplitude``), the predicted integrator bias and the outputs.
 
     Raises
     ------
     InputError
-        For a timestep beyond the stability limit, a transient not shorter than the
-        duration, too few lines in the band, too many samples, or too short a window.
+        For a timestep beyond the stability limit, a predicted bias above
+        ``config.bias_bound``, a transient not shorter than the duration, too few lines in a
+        band, too many samples, too short a window, or an excitation count that is not the
+        number of meshes.
     """
-    if loaded is not None:
-        return plan_loaded(spectrum, config, loaded, params=params)
-    gm, system = compiled_model(params if params is not None else GearParams(),
-                                config.timestep_s, config.integrator, False)
-    cfg, limit = resolve_start(config, gm, system)
-    transient = cfg.transient_s
+    description = model if model is not None else GearParams()
+    is_train = isinstance(description, Train)
+    source = description.source if is_train else "this model"
+    gm, system = compiled_linear(description, config.timestep_s, config.integrator)
+    meshes = _mesh_excitations(excitation, system.n_mesh, source)
+    cfg, limit = resolve_start(config, gm, system, model_name=source)
     dt = cfg.timestep_s
     n_steps = int(round(cfg.duration_s / dt))
-    check_signal_grid(cfg, [spectrum])
-    # a PSD is rescaled and its integrator bias predicted; another excitation (a production
-    # gearbox's line spectrum) makes its own signals and carries no PSD to predict from
-    is_psd = isinstance(spectrum, ErrorSpectrum)
-    bias = check_bias(system, spectrum, config.integrator, config.timestep_s,
-                      bound=config.bias_bound, stability_limit=limit,
-                      implicit=implicit_damping(gm, system, config.integrator)) if is_psd else None
+    is_psd = bool(meshes) and all(isinstance(s, ErrorSpectrum) for s in meshes)
+    check_signal_grid(cfg, meshes or (excitation,), description.mesh_names if is_train else None)
+    # PSDs are rescaled and their integrator bias predicted; a line excitation makes its own
+    # signals and carries no PSD to predict from
+    bias = check_bias(system, meshes, cfg.integrator, dt, bound=cfg.bias_bound,
+                      stability_limit=limit,
+                      implicit=implicit_damping(gm, system, cfg.integrator)) if is_psd else None
     first_kept, block = window(cfg, n_steps)
     if n_steps - first_kept < 16:
         raise InputError(f"--duration {cfg.duration_s:g} s leaves {n_steps - first_kept} "
-                         f"steps after the transient {transient:g} s; at least 16 are needed")
-    amplitude = amplitude_scale(spectrum) if is_psd else 1.0
-    simulated = spectrum.scaled(amplitude ** -2) if amplitude != 1.0 else spectrum
-    # the pair's bearing and mesh forces stream beside the DOFs (a PSD's lines only: they
-    # are re-sampled at the state times)
-    outputs = pair_force_outputs(gm.params, system) if is_psd else None
-    return EnsemblePlan(simulated, cfg, gm.params, ForceModel.LINEAR_ERROR, system.dofs,
-                        n_steps, first_kept, block, amplitude=amplitude, integrator_bias=bias,
-                        outputs=outputs)
+                         f"steps after the transient {cfg.transient_s:g} s; at least 16 are needed")
+    amplitude = amplitude_scale(max(meshes, key=lambda s: s.variance_m2)) if is_psd else 1.0
+    simulated = tuple(s.scaled(amplitude ** -2) if amplitude != 1.0 else s for s in meshes)
+    if outputs is None and is_psd:  # the forces re-sample a PSD's lines at the state times
+        outputs = (train_force_outputs(description, system) if is_train else
+                   pair_force_outputs(description, system))
+    return EnsemblePlan(simulated[0] if simulated else excitation, cfg,
+                        None if is_train else description, ForceModel.LINEAR_ERROR,
+                        system.dofs, n_steps, first_kept, block, amplitude=amplitude,
+                        integrator_bias=bias, train=description if is_train else None,
+                        mesh_spectra=simulated, outputs=outputs)
 
 
-def run_ensemble(spectrum: ErrorSpectrum, config: MonteCarloConfig, *,
-                 model: GearModel | None = None, progress: Progress | None = None,
+def run_ensemble(excitation, config: MonteCarloConfig, *,
+                 model: GearParams | Train | None = None, progress: Progress | None = None,
                  executor: Executor | None = None) -> MonteCarloRun:
-    """Run the Monte Carlo ensemble for ``spectrum`` on the gear-pair model.
+    """Plan (:func:`plan_ensemble`) and run the linear-error Monte Carlo of any model.
 
     Parameters
     ----------
-    spectrum : ErrorSpectrum
-        Error PSD (two-sided per rad/s inside).
+    excitation : ErrorSpectrum, sequence of ErrorSpectrum, or a line excitation
+        As for :func:`plan_ensemble`.
     config : MonteCarloConfig
         Ensemble size, duration, integrator, threads and seed.
-    model : GearModel, optional
-        Model whose parameters are used (Table 1 by default); its timestep/integrator are
-        overridden by ``config``.
+    model : GearParams or Train, optional
+        The packaged pair's parameters (Table 1 by default) or a train's description.
     progress : callable, optional
         Called as ``progress(done_steps, total_steps)`` as the work advances.
     executor : gearmj.sim.runner.Executor, optional
         Where the rollouts run (default: :class:`gearmj.sim.runner.InProcessExecutor`, in
-        this process on ``config.threads``).
+        this process on ``config.threads``); the numbers do not depend on it.
+
+    Returns
+    -------
+    MonteCarloRun
+        With ``forces`` and ``force_stats`` for the plan's outputs.
 
     Raises
     ------
@@ -223,5 +264,5 @@ def run_ensemble(spectrum: ErrorSpectrum, config: MonteCarloConfig, *,
     SimulationDiverged
         When a rollout diverges.
     """
-    plan = plan_ensemble(spectrum, config, params=model.params if model is not None else None)
+    plan = plan_ensemble(excitation, config, model=model)
     return run_plans([plan], executor=executor, progress=progress)[0]

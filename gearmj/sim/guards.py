@@ -1,7 +1,8 @@
 """Guards of a Monte Carlo run: the bias check, the input rescaling, MuJoCo's warnings.
 
 * :func:`check_bias` refuses a timestep whose predicted integrator bias
-  (:mod:`gearmj.sim.bias`) is above the bound, naming the step that would do.
+  (:mod:`gearmj.sim.bias`) is above the bound, for one error spectrum per mesh of any model
+  (one spectrum for all: naming the step that would do).
 * :func:`amplitude_scale` is the power of two by which a linear run divides its input, so
   that a large error never trips MuJoCo's divergence check.
 * :class:`MujocoWarnings` keeps MuJoCo's warnings off stderr and ``MUJOCO_LOG.TXT`` during
@@ -12,6 +13,7 @@
 from __future__ import annotations
 
 import threading
+from collections.abc import Sequence
 
 import mujoco
 import numpy as np
@@ -19,6 +21,7 @@ from numpy.typing import NDArray
 
 from gearmj.analytic.errors import InputError
 from gearmj.analytic.excitation.spectra import ErrorSpectrum
+from gearmj.analytic.lti.meansquare import mean_square
 from gearmj.analytic.lti.system import LinearSystem
 
 from gearmj.sim.bias import IntegratorBias, RigidModeInseparable, choose_timestep, predict_bias
@@ -149,23 +152,54 @@ def amplitude_scale(spectrum: ErrorSpectrum, *, reference_sd_m: float = 1e-6) ->
     return float(2.0 ** round(0.5 * np.log2(var) - np.log2(reference_sd_m)))
 
 
-def check_bias(system: LinearSystem, spectrum: ErrorSpectrum, integrator: Integrator,
-               timestep_s: float, *, bound: float | None, implicit: NDArray,
-               stability_limit: float) -> IntegratorBias | None:
+def check_bias(system: LinearSystem, spectra: "ErrorSpectrum | Sequence[ErrorSpectrum]",
+               integrator: Integrator, timestep_s: float, *, bound: float | None,
+               implicit: NDArray, stability_limit: float) -> IntegratorBias | None:
     """Predicted integrator bias at ``timestep_s``, refused above ``bound`` (``None``: never).
 
-    Returns ``None`` for a step beyond the stability limit or the band's Nyquist limit
-    (refused elsewhere, or a study of divergence: nothing to predict).
+    Parameters
+    ----------
+    system : LinearSystem
+        The model's matrices (any number of meshes).
+    spectra : ErrorSpectrum or sequence of ErrorSpectrum
+        The error PSD of every mesh (two-sided per rad/s), or one PSD that every mesh takes.
+        One PSD for all meshes: :func:`gearmj.sim.bias.predict_bias` on the whole system
+        (it sums independent meshes), with the largest step that meets the bound named when
+        refused.  Different PSDs: each mesh's relative bias on its own one-mesh system,
+        combined as ``sum_m ms_m (1 + b_m) / sum_m ms_m - 1`` with ``ms_m`` the exact mean
+        square [m^2 or rad^2] that mesh causes (a mesh whose slowest mode barely moves at
+        this step adds no bias).
+    integrator : Integrator
+    timestep_s : float
+        The step [s].
+    bound : float or None
+        Largest allowed ``|relative bias|`` of any DOF's mean square; ``None``: no check.
+    implicit : ndarray
+        The implicit-damping matrix of the integrator (:func:`gearmj.sim.integrator.implicit_damping`).
+    stability_limit : float
+        The integrator's stability limit [s].
+
+    Returns
+    -------
+    IntegratorBias or None
+        ``None`` for a step beyond the stability limit or a band's Nyquist limit (refused
+        elsewhere, or a study of divergence: nothing to predict).
 
     Raises
     ------
     InputError
-        The bias exceeds the bound; the message names the largest step
+        The bias exceeds the bound; with one PSD the message names the largest step
         ``timestep / k`` that meets it.
     """
+    if isinstance(spectra, ErrorSpectrum):
+        spectra = (spectra,)
+    spectra = tuple(spectra)
     dt = timestep_s
-    if dt > stability_limit or spectrum.band_rad_s[1] >= np.pi / dt:
+    if dt > stability_limit or any(s.band_rad_s[1] >= np.pi / dt for s in spectra):
         return None  # refused elsewhere, or a study of divergence
+    if any(s is not spectra[0] for s in spectra):
+        return _combined_bias(system, spectra, integrator, dt, bound=bound, implicit=implicit)
+    spectrum = spectra[0]
     try:
         bias = predict_bias(system, spectrum, integrator, dt, implicit_damping=implicit)
     except RigidModeInseparable:
@@ -184,3 +218,28 @@ def check_bias(system: LinearSystem, spectrum: ErrorSpectrum, integrator: Integr
         f"--timestep {dt:g} s: the predicted {name} bias of the {bias.worst_dof} mean "
         f"square is {bias.relative[bias.dofs.index(bias.worst_dof)]:+.2g}, above the bound "
         f"{bound:g} for this error band; {advice} (or raise --bias-bound)")
+
+
+def _combined_bias(system: LinearSystem, spectra: tuple[ErrorSpectrum, ...],
+                   integrator: Integrator, dt: float, *, bound: float | None,
+                   implicit: NDArray) -> IntegratorBias:
+    """Each mesh's bias on its own, weighted by the exact mean square it causes."""
+    exact, drift = np.zeros(system.n), np.zeros(system.n)
+    for m, spec in enumerate(spectra):
+        one = system.for_mesh(m)
+        try:
+            b = predict_bias(one, spec, integrator, dt, implicit_damping=implicit)
+        except RigidModeInseparable:
+            continue
+        ms = mean_square(one, spec).mean_square
+        exact += ms
+        drift += ms * b.relative
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.where(exact > 0, drift / exact, 0.0)
+    bias = IntegratorBias(integrator, dt, system.dofs, rel, float("nan"))
+    if bound is not None and bias.worst > bound:
+        raise InputError(f"--timestep {dt:g} s: the predicted {integrator.value} bias "
+                         f"of the {bias.worst_dof} mean square is "
+                         f"{rel[system.dofs.index(bias.worst_dof)]:+.2g}, above the bound "
+                         f"{bound:g}; use a smaller --timestep (or raise --bias-bound)")
+    return bias

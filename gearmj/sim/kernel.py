@@ -2,21 +2,21 @@
 
 :func:`simulate_group` runs the rollouts ``ids`` of an :class:`gearmj.sim.plan.EnsemblePlan`
 (built by a front-end: :func:`gearmj.sim.ensemble.plan_ensemble`,
-:func:`gearmj.sim.loadedmeshes.plan_loaded_meshes`, :func:`gearmj.sim.multimesh.plan_train`, ...) and
+:func:`gearmj.sim.loadedmeshes.plan_loaded_meshes`, ...) and
 returns a :class:`gearmj.sim.plan.GroupResult`.  It depends on nothing but its arguments:
-rollout ``i`` draws its error from ``SeedSequence(seed).spawn(R)[i]``
-(:func:`gearmj.sim.streams.realisation`) and the statistics of a rollout do not depend on
+rollout ``i`` draws each mesh's error from its own stream, with one mesh
+``SeedSequence(seed).spawn(R)[i]`` (:func:`gearmj.sim.streams.mesh_signals`) and the statistics of a rollout do not depend on
 which other rollouts share its group (:mod:`gearmj.sim.stats`).  So any executor
 (:mod:`gearmj.sim.runner`), with any number of workers and any task size, gives the same
 numbers once the groups are joined in rollout order (:func:`gearmj.sim.runs.assemble`).
 
-A worker compiles the model from the plan's description itself, once per process
-(:func:`gearmj.sim.strategies.compiled_model`).  The force model is a strategy
+A worker compiles the model from the plan's description (the pair's parameters or a train)
+itself, once per process (:func:`gearmj.sim.strategies.compiled_linear`,
+:func:`gearmj.sim.strategies.compiled_loaded`).  The force model is a strategy
 (:class:`gearmj.sim.plan.ForceModel`, the classes in :mod:`gearmj.sim.strategies`):
 
-* ``LINEAR_ERROR``: ``-(k_t e + c_t e') J`` in ``qfrc_applied``, ``mujoco.rollout``; also
-  for a gear train (``plan.train``), one error stream per mesh and their forces summed
-  (:mod:`gearmj.sim.multimesh`);
+* ``LINEAR_ERROR``: ``-(k_m e_m + c_m e_m') J_m`` of every mesh, summed, in ``qfrc_applied``,
+  ``mujoco.rollout`` (:func:`gearmj.sim.ensemble.plan_ensemble`, any model);
 * ``TIME_VARYING``: the loaded model, each mesh's ``k(t) - k_mean`` through its mesh
   actuator plus torques and error forces in ``qfrc_applied`` (:mod:`gearmj.sim.loadedmeshes`,
   the pair's and a train's alike), ``mujoco.rollout``;

@@ -56,6 +56,11 @@ class ProductionExcitation:
         self.model.line_omega_rad_s(self.speed_rpm)   # checks the speed
 
     @property
+    def n_mesh(self) -> int:
+        """The meshes one draw feeds (the model's)."""
+        return self.model.n_mesh
+
+    @property
     def band_rad_s(self) -> tuple[float, float]:
         """Lowest and highest line frequency [rad/s]."""
         w = self.model.line_omega_rad_s(self.speed_rpm)

@@ -275,10 +275,11 @@ def plan_measured(excitation: MeasuredExcitation, gm, *, rollouts: int, duration
     if not varying:
         cfg = MonteCarloConfig(duration_s=float(duration_s), transient_s=0.0,
                                start=Start.STATIONARY, **common)
-        return plan_ensemble(excitation, cfg, params=gm.params)
+        return plan_ensemble(excitation, cfg, model=gm.params)
     from gearmj.model.extract import extract_system
     from gearmj.sim.integrator import default_transient_s
     from gearmj.sim.config import LoadedConfig
+    from gearmj.sim.loaded import plan_loaded
 
     window = base * max(1, round(duration_s / base))
     transient = dt * math.ceil(default_transient_s(extract_system(gm)) / dt)
@@ -286,8 +287,8 @@ def plan_measured(excitation: MeasuredExcitation, gm, *, rollouts: int, duration
     cfg = MonteCarloConfig(duration_s=transient + window - dt, transient_s=transient,
                            start=Start.REST, **common)
     exc = dataclasses.replace(excitation, start_grid_s=base)
-    return plan_ensemble(exc, cfg, params=gm.params,
-                         loaded=LoadedConfig(stiffness, speed_rpm=float(excitation.speed_rpm)))
+    return plan_loaded(exc, cfg, LoadedConfig(stiffness, speed_rpm=float(excitation.speed_rpm)),
+                       params=gm.params)
 
 
 def measured_check(excitation: MeasuredExcitation, gm, run, *, stiffness=None,

@@ -16,7 +16,7 @@ bit-identical for any executor, any number of workers and any task size.
 :func:`run_plans` submits several plans together (e.g. the points of a sweep), so that a
 cluster runs them side by side, and returns their runs in the order given.  Every front-end
 (:func:`gearmj.sim.ensemble.run_ensemble`, :func:`gearmj.sim.loaded.run_loaded`,
-:func:`gearmj.sim.multimesh.run_train_ensemble`, ...) is a plan followed by this call.
+...) is a plan followed by this call.
 """
 
 from __future__ import annotations

@@ -17,7 +17,7 @@ chunk of steps:
 
 :func:`gearmj.sim.kernel.simulate_group` picks the strategy from the plan (``STRATEGIES``).
 The cache (:func:`compiled_model`, :func:`compiled_train`, :func:`compiled_loaded_train`, and
-:func:`compiled_loaded` for either description of a loaded plan) compiles a plan's model once
+:func:`compiled_linear` and :func:`compiled_loaded` for either description of a plan) compiles a plan's model once
 per process, on whichever worker runs its groups.
 """
 
@@ -44,7 +44,7 @@ from gearmj.sim.meshforces import error_qfrc, rollout_forces
 from gearmj.sim.periodicbias import step_average
 from gearmj.sim.plan import EnsemblePlan, ForceModel
 
-__all__ = ["STRATEGIES", "compiled_model", "compiled_train", "compiled_loaded_train",
+__all__ = ["STRATEGIES", "compiled_model", "compiled_train", "compiled_linear", "compiled_loaded_train",
            "compiled_loaded", "control_array", "STIFFNESS_ACTUATOR_SUFFIX", "ACTUATOR", "CONTROL_SPEC"]
 
 #: the pair's MJCF actuator that carries ``k(t) - k_mean`` on the mesh tendon
@@ -119,6 +119,19 @@ def compiled_loaded_train(train: Train, timestep_s: float, integrator: Integrato
     return tm, compiled_train(train, timestep_s, integrator)[1]
 
 
+def compiled_linear(description: Train | GearParams, timestep_s: float, integrator: Integrator
+                    ) -> tuple[GearModel | TrainModel, LinearSystem]:
+    """The linear model of a description and its matrices, cached per process (read-only).
+
+    A train's model is :func:`compiled_train`; the packaged pair's is its MJCF
+    (:func:`compiled_model` with its mesh tendon intact).  The one place the linear-error
+    kernel tells the two descriptions apart.
+    """
+    if isinstance(description, Train):
+        return compiled_train(description, timestep_s, integrator)
+    return compiled_model(description, timestep_s, integrator, False)
+
+
 def compiled_loaded(description: Train | GearParams, timestep_s: float,
                     integrator: Integrator, passive_mesh: bool
                     ) -> tuple[GearModel | TrainModel, LinearSystem, tuple[str, ...]]:
@@ -165,9 +178,7 @@ class _Strategy:
 
     def _compile(self, plan: EnsemblePlan):
         cfg = plan.config
-        if plan.train is not None:
-            return compiled_train(plan.train, cfg.timestep_s, cfg.integrator)
-        return compiled_model(plan.params, cfg.timestep_s, cfg.integrator, False)
+        return compiled_linear(plan.description, cfg.timestep_s, cfg.integrator)
 
     def base_state(self) -> NDArray:
         m = self.gm.model

@@ -1,11 +1,13 @@
 """The error streams of the rollouts and the output streams beside them (what the kernel samples).
 
-* :func:`realisation`: the error signal of one rollout of a one-mesh plan, drawn from its own
-  stream ``SeedSequence(seed).spawn(R)[i]``; :func:`mesh_realisations`: one stream per mesh
-  (:func:`gearmj.sim.meshforces.mesh_seed_sequences`), which with one mesh is the rollout's
-  own, so a one-mesh train draws exactly the pair's numbers; all meshes of a rollout share
-  the first mesh's line shift (one line grid).
-* :func:`mesh_signals` picks the right one for a plan and a block of rollouts;
+* :func:`realisation`: the error signal of one rollout of one excitation, drawn from the
+  rollout's own stream ``SeedSequence(seed).spawn(R)[i]``; :func:`mesh_realisations`: one
+  stream per mesh (:func:`gearmj.sim.meshforces.mesh_seed_sequences`), which with one mesh
+  is the rollout's own, so the packaged pair and a one-mesh train draw exactly
+  :func:`realisation`'s numbers; all meshes of a rollout share the first mesh's line shift
+  (one line grid).
+* :func:`mesh_signals` draws a block of rollouts of any plan, one stream per mesh (or one
+  joint draw of a production gearbox of several meshes);
   :func:`sample_errors` samples them over a chunk of steps.
 * :func:`stationary_state`: the steady state of the sum over meshes (a stationary start).
 * :class:`OutputStream` and :class:`LoadedOutputStream` evaluate a plan's outputs (bearing and
@@ -115,19 +117,17 @@ def stationary_state(system: LinearSystem,
 def mesh_signals(plan, ids: range) -> list[tuple]:
     """The error signal of every mesh of rollouts ``ids`` of an ``EnsemblePlan``.
 
-    A plan that names each mesh's excitation (``plan.mesh_spectra``: a train's, and every
-    loaded plan's) draws one stream per mesh (:func:`mesh_realisations`); a linear plan of
-    the packaged pair its one excitation from the rollout's stream (:func:`realisation`,
-    the same numbers); a train's excitation that draws all meshes at once
-    (``mesh_error_signals``, a production gearbox) takes the rollout's own stream.  A loaded
+    A plan that names each mesh's excitation (``plan.mesh_spectra``: every plan of one mesh,
+    and every plan of several meshes driven by PSDs) draws one stream per mesh
+    (:func:`mesh_realisations`; with one mesh the rollout's own stream, the numbers of
+    :func:`realisation`); an excitation that draws all meshes at once (``mesh_error_signals``,
+    a production gearbox of several meshes, ``plan.mesh_spectra`` empty) takes the rollout's
+    own stream.  A loaded
     plan's periodic mesh errors (``plan.loaded.mesh_errors``) are added to their meshes'
     signals (:class:`gearmj.sim.periodicerror.WithPeriodicError`)."""
     cfg = plan.config
     if not plan.mesh_spectra:
-        joint = getattr(plan.spectrum, "mesh_error_signals", None)
-        if joint is None or plan.train is None:
-            return [(realisation(plan.spectrum, cfg, i),) for i in ids]
-        # one draw a rollout feeds every mesh (a production gearbox)
+        joint = plan.spectrum.mesh_error_signals  # one draw a rollout feeds every mesh
         return [joint(timestep_s=cfg.timestep_s,
                       rng=np.random.default_rng(mesh_seed_sequences(cfg.seed, i, 1)[0]))
                 for i in ids]

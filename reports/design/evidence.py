@@ -31,7 +31,7 @@ from gearmj.analytic.lti.outputs import combine, dof_outputs, output_mean_square
 from gearmj.sim.runner import run_plans
 from gearmj.sim.batchcheck import plan_production, production_check
 from gearmj.sim.ensemble import MonteCarloConfig
-from gearmj.sim.multimesh import plan_train
+from gearmj.sim.ensemble import plan_ensemble
 
 from ..cases import case_seed
 from ..checks import t_p_value, z_limit
@@ -106,7 +106,7 @@ def evidence_speeds(runup: RunUpSection) -> tuple[tuple[float, ...], tuple[str, 
 def _timestep(case: DesignCase, spectra_all, rollouts: int, duration_s: float) -> float:
     """The model's step, halved until every ensemble's predicted RK4 bias is within bound.
 
-    :func:`gearmj.sim.multimesh.plan_train` refuses a step whose predicted bias of a mean
+    :func:`gearmj.sim.ensemble.plan_ensemble` refuses a step whose predicted bias of a mean
     square exceeds the bound; RK4's bias falls as the fourth power of the step, so a few
     halvings suffice.
     """
@@ -114,8 +114,8 @@ def _timestep(case: DesignCase, spectra_all, rollouts: int, duration_s: float) -
     for _ in range(4):
         try:
             for spectra in spectra_all:
-                plan_train(case.train, spectra, MonteCarloConfig(
-                    rollouts=rollouts, duration_s=duration_s, timestep_s=dt))
+                plan_ensemble(spectra, MonteCarloConfig(
+                    rollouts=rollouts, duration_s=duration_s, timestep_s=dt), model=case.train)
             return dt
         except InputError as exc:
             if "bias" not in str(exc):
@@ -149,7 +149,7 @@ def evidence_section(case: DesignCase, model: ProductionModel, runup: RunUpSecti
     for i, spectra in enumerate(spectra_all):
         cfg = MonteCarloConfig(rollouts=rollouts, duration_s=duration_s, timestep_s=dt,
                                seed=case_seed(seed, 24, i))
-        plans.append(plan_train(case.train, spectra, cfg, outputs=outputs))
+        plans.append(plan_ensemble(spectra, cfg, model=case.train, outputs=outputs))
     # production MC at the top speed (the shortest window of the exact window law)
     p_speed = float(speeds[-1])
     # the production check's law comes with every DOF already: only the forces and TEs are
