@@ -111,7 +111,7 @@ def test_several_plans_submitted_together_come_back_in_order(cluster):
     p = GearParams()
     plans = [plan_ensemble(WHITE, MonteCarloConfig(rollouts=3, duration_s=0.05, seed=s,
                                                    threads=1),
-                           params=p.replace(k_y1=k))
+                           model=p.replace(k_y1=k))
              for s, k in ((1, 1e8), (2, 3e8), (3, 1e9))]
     alone = [run_plans([pl])[0] for pl in plans]
     together = run_plans(plans, executor=cluster)

@@ -114,3 +114,12 @@ def test_one_planner_refuses_a_spectrum_count_that_is_not_the_mesh_count():
         ensemble.plan_ensemble(white, cfg, model=train)
     with pytest.raises(InputError, match="2 error spectra for the 1 meshes"):
         ensemble.plan_ensemble((white, white), cfg)
+
+
+def test_a_compiled_model_is_refused_by_name():
+    from gearmj.model.template import build_model
+
+    with pytest.raises(TypeError, match="not GearModel"):
+        ensemble.plan_ensemble(band_limited_white(0.0, 200.0, sd_m=1e-6),
+                               MonteCarloConfig(rollouts=1, duration_s=0.01),
+                               model=build_model(GearParams()))

@@ -201,8 +201,14 @@ def plan_ensemble(excitation, config: MonteCarloConfig, *,
         ``config.bias_bound``, a transient not shorter than the duration, too few lines in a
         band, too many samples, too short a window, or an excitation count that is not the
         number of meshes.
+    TypeError
+        For a ``model`` that is neither :class:`GearParams` nor :class:`Train` (a compiled
+        model: pass its ``params``).
     """
     description = model if model is not None else GearParams()
+    if not isinstance(description, (GearParams, Train)):
+        raise TypeError(f"model must be the pair's GearParams or a Train, not "
+                        f"{type(description).__name__}")
     is_train = isinstance(description, Train)
     source = description.source if is_train else "this model"
     gm, system = compiled_linear(description, config.timestep_s, config.integrator)

@@ -40,7 +40,7 @@ from gearmj.analytic.lti.system import LinearSystem
 from gearmj.model.extract import extract_system
 from gearmj.model.spec import TrainModel, build_train_model, extract_train_system, train_spec
 from gearmj.model.template import MESH_TENDON, GearModel, Integrator, build_model
-from gearmj.sim.meshforces import error_qfrc, rollout_forces
+from gearmj.sim.meshforces import error_qfrc
 from gearmj.sim.periodicbias import step_average
 from gearmj.sim.plan import EnsemblePlan, ForceModel
 
@@ -168,9 +168,6 @@ class _Strategy:
         self.plan = plan
         self.gm, self.system = self._compile(plan)
         m = self.gm.model
-        self.J = self.system.mesh_J[0]
-        self.J_mj = np.zeros(m.nv)
-        self.J_mj[self.gm.qvel_index] = self.J
         #: every mesh's direction in MuJoCo's dof order, (nmesh, nv)
         self.Js_mj = np.zeros((self.system.n_mesh, m.nv))
         self.Js_mj[:, self.gm.qvel_index] = self.system.mesh_J
@@ -202,12 +199,9 @@ class _Strategy:
 class _LinearError(_Strategy):
     def advance(self, state, c0, e, ed):
         n = e.shape[1] - 1
-        if e.ndim == 3:  # several meshes: (R, n + 1, nmesh), their forces summed
-            ctrl = error_qfrc(self.system, self.gm.qvel_index, self.gm.model.nv, e[:, :n],
-                              ed[:, :n])
-        else:
-            ctrl = rollout_forces(self.gm, self.J_mj, self.system.mesh_k[0],
-                                  self.system.mesh_c[0], e[:, :n], ed[:, :n])
+        # e, ed: (R, n + 1, nmesh), or (R, n + 1) for one mesh; every mesh's force summed
+        ctrl = error_qfrc(self.system, self.gm.qvel_index, self.gm.model.nv, e[:, :n],
+                          ed[:, :n])
         out, _ = mj_rollout.rollout(self.gm.model, self.datas, state, ctrl,
                                     control_spec=mujoco.mjtState.mjSTATE_QFRC_APPLIED)
         return out
