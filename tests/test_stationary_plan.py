@@ -123,3 +123,56 @@ def test_a_compiled_model_is_refused_by_name():
         ensemble.plan_ensemble(band_limited_white(0.0, 200.0, sd_m=1e-6),
                                MonteCarloConfig(rollouts=1, duration_s=0.01),
                                model=build_model(GearParams()))
+
+
+@pytest.fixture(scope="module")
+def production_plans():
+    """The production plans of the packaged pair, paper_pair.toml and two_stage.toml at class
+    7 and 1800 rpm, each caught leaving :func:`gearmj.sim.ensemble.plan_ensemble` (2
+    gearboxes; only their error signals are drawn, nothing is simulated)."""
+    import gearmj.sim.batchcheck as batchcheck
+    from gearmj.analytic.description.files import load_train
+    from gearmj.analytic.excitation.gearspeeds import train_gear_specs
+    from gearmj.analytic.excitation.production import pair_gears, production_model
+
+    out = {}
+    with pytest.MonkeyPatch.context() as mp:
+        made = []
+
+        def spy(*args, **kwargs):
+            plan = ensemble.plan_ensemble(*args, **kwargs)
+            made.append(plan)
+            return plan
+
+        mp.setattr(batchcheck, "plan_ensemble", spy)
+        p = GearParams()
+        models = {"pair": (production_model(pair_gears(p), 7), p)}
+        for name in ("paper_pair", "two_stage"):
+            train = load_train(ROOT / "examples" / f"{name}.toml")
+            models[name] = (production_model(train_gear_specs(train), 7,
+                                             n_mesh=len(train.meshes)), train)
+        for name, (model, target) in models.items():
+            plan = batchcheck.plan_production(model, 1800.0, target, rollouts=2, seed=1)
+            assert made == [plan], name
+            made.clear()
+            out[name] = plan
+    return out
+
+
+def test_production_plans_come_from_the_one_planner(production_plans):
+    pair, paper, two = (production_plans[k] for k in ("pair", "paper_pair", "two_stage"))
+    for plan in (pair, paper, two):
+        assert plan.force is ForceModel.LINEAR_ERROR and plan.integrator_bias is None
+        assert plan.amplitude == 1.0 and plan.outputs is None
+    # one mesh: the excitation is that mesh's own, drawn from the rollout's stream; two
+    # meshes: one joint draw a gearbox feeds both (plan.mesh_spectra empty)
+    assert pair.mesh_spectra == (pair.spectrum,) and paper.mesh_spectra == (paper.spectrum,)
+    assert two.mesh_spectra == ()
+    assert pair.config == paper.config and pair.n_steps == paper.n_steps
+    a, b, c = (mesh_signals(p, range(2)) for p in (pair, paper, two))
+    for i in range(2):
+        np.testing.assert_array_equal(a[i][0].period_e, b[i][0].period_e)
+        ref = realisation(pair.spectrum, pair.config, i)
+        np.testing.assert_array_equal(a[i][0].period_e, ref.period_e)
+        assert len(c[i]) == 2
+    assert not np.array_equal(a[0][0].period_e, a[1][0].period_e)  # two gearboxes
