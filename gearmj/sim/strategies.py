@@ -17,7 +17,7 @@ chunk of steps:
 
 :func:`gearmj.sim.kernel.simulate_group` picks the strategy from the plan (``STRATEGIES``).
 The cache (:func:`compiled_model`, :func:`compiled_train`, :func:`compiled_loaded_train`, and
-:func:`compiled_loaded` for either description of a loaded plan) compiles a plan's model once
+:func:`compiled_linear` and :func:`compiled_loaded` for either description of a plan) compiles a plan's model once
 per process, on whichever worker runs its groups.
 """
 
@@ -40,11 +40,11 @@ from gearmj.analytic.lti.system import LinearSystem
 from gearmj.model.extract import extract_system
 from gearmj.model.spec import TrainModel, build_train_model, extract_train_system, train_spec
 from gearmj.model.template import MESH_TENDON, GearModel, Integrator, build_model
-from gearmj.sim.meshforces import error_qfrc, rollout_forces
+from gearmj.sim.meshforces import error_qfrc
 from gearmj.sim.periodicbias import step_average
 from gearmj.sim.plan import EnsemblePlan, ForceModel
 
-__all__ = ["STRATEGIES", "compiled_model", "compiled_train", "compiled_loaded_train",
+__all__ = ["STRATEGIES", "compiled_model", "compiled_train", "compiled_linear", "compiled_loaded_train",
            "compiled_loaded", "control_array", "STIFFNESS_ACTUATOR_SUFFIX", "ACTUATOR", "CONTROL_SPEC"]
 
 #: the pair's MJCF actuator that carries ``k(t) - k_mean`` on the mesh tendon
@@ -119,6 +119,19 @@ def compiled_loaded_train(train: Train, timestep_s: float, integrator: Integrato
     return tm, compiled_train(train, timestep_s, integrator)[1]
 
 
+def compiled_linear(description: Train | GearParams, timestep_s: float, integrator: Integrator
+                    ) -> tuple[GearModel | TrainModel, LinearSystem]:
+    """The linear model of a description and its matrices, cached per process (read-only).
+
+    A train's model is :func:`compiled_train`; the packaged pair's is its MJCF
+    (:func:`compiled_model` with its mesh tendon intact).  The one place the linear-error
+    kernel tells the two descriptions apart.
+    """
+    if isinstance(description, Train):
+        return compiled_train(description, timestep_s, integrator)
+    return compiled_model(description, timestep_s, integrator, False)
+
+
 def compiled_loaded(description: Train | GearParams, timestep_s: float,
                     integrator: Integrator, passive_mesh: bool
                     ) -> tuple[GearModel | TrainModel, LinearSystem, tuple[str, ...]]:
@@ -155,9 +168,6 @@ class _Strategy:
         self.plan = plan
         self.gm, self.system = self._compile(plan)
         m = self.gm.model
-        self.J = self.system.mesh_J[0]
-        self.J_mj = np.zeros(m.nv)
-        self.J_mj[self.gm.qvel_index] = self.J
         #: every mesh's direction in MuJoCo's dof order, (nmesh, nv)
         self.Js_mj = np.zeros((self.system.n_mesh, m.nv))
         self.Js_mj[:, self.gm.qvel_index] = self.system.mesh_J
@@ -165,9 +175,7 @@ class _Strategy:
 
     def _compile(self, plan: EnsemblePlan):
         cfg = plan.config
-        if plan.train is not None:
-            return compiled_train(plan.train, cfg.timestep_s, cfg.integrator)
-        return compiled_model(plan.params, cfg.timestep_s, cfg.integrator, False)
+        return compiled_linear(plan.description, cfg.timestep_s, cfg.integrator)
 
     def base_state(self) -> NDArray:
         m = self.gm.model
@@ -191,12 +199,9 @@ class _Strategy:
 class _LinearError(_Strategy):
     def advance(self, state, c0, e, ed):
         n = e.shape[1] - 1
-        if e.ndim == 3:  # several meshes: (R, n + 1, nmesh), their forces summed
-            ctrl = error_qfrc(self.system, self.gm.qvel_index, self.gm.model.nv, e[:, :n],
-                              ed[:, :n])
-        else:
-            ctrl = rollout_forces(self.gm, self.J_mj, self.system.mesh_k[0],
-                                  self.system.mesh_c[0], e[:, :n], ed[:, :n])
+        # e, ed: (R, n + 1, nmesh), or (R, n + 1) for one mesh; every mesh's force summed
+        ctrl = error_qfrc(self.system, self.gm.qvel_index, self.gm.model.nv, e[:, :n],
+                          ed[:, :n])
         out, _ = mj_rollout.rollout(self.gm.model, self.datas, state, ctrl,
                                     control_spec=mujoco.mjtState.mjSTATE_QFRC_APPLIED)
         return out
