@@ -57,7 +57,7 @@ def _control_cost_s(spec, cfg, lc) -> float:
     signals = [realisation(spec, plan.config, i) for i in range(plan.rollouts)]
     t0 = time.perf_counter()
     for s in signals:
-        window_control(system, s, spec, (plan.first_kept + 1) * dt, dt, n)
+        window_control(system, [s], [spec], (plan.first_kept + 1) * dt, dt, n)
     return time.perf_counter() - t0
 
 

@@ -54,7 +54,7 @@ def test_control_equals_direct_variance_of_the_line_response():
     system = eq11_system(P)
     sig = synthesise(spec, timestep_s=1e-5, period_s=0.2, rng=np.random.default_rng(4))
     t0, dt, n = 0.05 + 1e-5, 1e-5, 15000
-    x, m = window_control(system, sig, spec, t0, dt, n)
+    x, m = window_control(system, [sig], [spec], t0, dt, n)
     y = line_response(system, sig, t0 + dt * np.arange(n))
     assert np.allclose(x, y.var(axis=0), rtol=1e-9, atol=0)
     assert np.all(m > 0)
@@ -72,7 +72,7 @@ def test_control_mean_is_its_expectation_over_draws():
     d = []
     for _ in range(3000):
         sig = synthesise(spec, timestep_s=1e-4, period_s=0.1, rng=rng)
-        x, m = window_control(system, sig, spec, 0.01, 1e-4, 400)
+        x, m = window_control(system, [sig], [spec], 0.01, 1e-4, 400)
         d.append((x - m) / m)
     d = np.array(d)
     z = d.mean(axis=0) / (d.std(axis=0, ddof=1) / np.sqrt(d.shape[0]))

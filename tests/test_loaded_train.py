@@ -16,15 +16,12 @@ import numpy as np
 import pytest
 from scipy import stats as sps
 
-from gearmj.analytic.excitation.spectra import band_limited_white
 from gearmj.analytic.lptv.meshstiffness import MeshStiffness
 from gearmj.cli.main import main
 from gearmj.cli.loaded_reference import window_share
-from gearmj.sim.control_variate import (meshes_window_control, regression_estimate,
-                                        window_control)
+from gearmj.sim.control_variate import regression_estimate
 from gearmj.sim.loadedmeshes import plan_bias
 from gearmj.sim.periodicbias import step_average
-from gearmj.sim.signals import synthesise
 
 ROOT = Path(__file__).resolve().parents[1]
 TWO = str(ROOT / "examples" / "two_stage.toml")
@@ -172,19 +169,6 @@ def test_step_average_honours_the_stiffness_phase():
     # / 20000 per jump, 2 jumps at most in 0.064 mesh cycles: < 5e-5 of the mean
     np.testing.assert_allclose(step_average(k, t, h, f), fine, rtol=1e-4)
     assert not np.allclose(step_average(k.with_phase(0.0), t, h, f), fine, rtol=1e-2)
-
-
-def test_meshes_window_control_with_one_mesh_is_the_pairs_control():
-    from gearmj.model.extract import extract_system
-    from gearmj.model.template import build_model
-
-    sys2 = extract_system(build_model())
-    spec = band_limited_white(0.0, 200.0, sd_m=1e-6)
-    sig = synthesise(spec, timestep_s=1e-4, period_s=1.0, rng=np.random.default_rng(4))
-    a = window_control(sys2, sig, spec, 0.1, 1e-4, 2000)
-    b = meshes_window_control(sys2, [sig], [spec], 0.1, 1e-4, 2000)
-    np.testing.assert_allclose(a[0], b[0], rtol=1e-12)
-    np.testing.assert_allclose(a[1], b[1], rtol=1e-12)
 
 
 def test_a_diverging_train_run_fails_loudly(capsys):

@@ -46,6 +46,7 @@ would need more rollouts for the same interval.  ``rho`` is the sample correlati
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -59,7 +60,7 @@ from gearmj.io.output import jsonable
 from gearmj.sim.signals import ErrorSignal
 from gearmj.sim.stats import EnsembleFigure
 
-__all__ = ["control_json", "window_average", "window_control", "meshes_window_control", "ControlledFigure", "regression_estimate",
+__all__ = ["control_json", "window_average", "window_control", "ControlledFigure", "regression_estimate",
            "METHOD"]
 
 METHOD = ("regression estimator on the window variance about each rollout's mean; control: "
@@ -91,40 +92,6 @@ def window_average(nu_rad_s: NDArray, t0_s: float, timestep_s: float, n: int) ->
     return np.exp(1j * nu * t_c) * ratio
 
 
-def window_control(system: LinearSystem, signal: ErrorSignal, spectrum: ErrorSpectrum,
-                   t0_s: float, timestep_s: float, n: int) -> tuple[NDArray, NDArray]:
-    """The control of one rollout: ``X`` and its exact conditional mean ``m``, per DOF.
-
-    Parameters
-    ----------
-    system : LinearSystem
-        The constant-stiffness model (mean stiffness, the run's ``c_t``); one mesh.
-    signal : ErrorSignal
-        The rollout's error lines.
-    spectrum : ErrorSpectrum
-        The spectrum the lines were drawn from (two-sided per rad/s).
-    t0_s : float
-        Time of the first kept sample [s].
-    timestep_s : float
-        Sample spacing [s].
-    n : int
-        Kept samples.
-
-    Returns
-    -------
-    X, m : ndarray, shape (ndof,)
-        Window variance about the window mean of the steady response [SI^2], and its
-        expectation given the rollout's line grid.
-    """
-    w = signal.line_omega_rad_s
-    H = frequency_response(system, w).H  # (K, ndof)
-    c = H * signal.line_amplitude_m[:, None]
-    a1 = window_average(w, t0_s, timestep_s, n)
-    power = 4.0 * np.asarray(spectrum.S(w), float) * signal.dw_rad_s  # E|A_k|^2
-    m = 0.5 * ((power * (1.0 - np.abs(a1) ** 2))[:, None] * np.abs(H) ** 2).sum(axis=0)
-    return _window_variance(w, c, a1, t0_s, timestep_s, n), m
-
-
 def _window_variance(w: NDArray, c: NDArray, a1: NDArray, t0_s: float, timestep_s: float,
                      n: int) -> NDArray:
     """Window variance about the window mean of ``sum_k Re(c_k exp(i w_k t))`` per DOF.
@@ -141,20 +108,22 @@ def _window_variance(w: NDArray, c: NDArray, a1: NDArray, t0_s: float, timestep_
     return msq - mean ** 2
 
 
-def meshes_window_control(system: LinearSystem, signals, spectra, t0_s: float,
-                          timestep_s: float, n: int) -> tuple[NDArray, NDArray]:
-    """The control of one rollout of a model with several meshes (independent errors).
+def window_control(system: LinearSystem, signals: Sequence[ErrorSignal],
+                   spectra: Sequence[ErrorSpectrum], t0_s: float, timestep_s: float,
+                   n: int) -> tuple[NDArray, NDArray]:
+    """The control of one rollout: ``X`` and its exact conditional mean ``m``, per DOF, for
+    any number of meshes (independent errors).
 
     The constant-stiffness response is the sum of every mesh's lines through that mesh's
-    transfer function, so its window variance is that of :func:`window_control` over all
-    lines together (the cross terms between meshes included); its expectation given the
-    line grids adds the meshes' own expectations, since lines of independent phase do not
-    correlate.
+    transfer function, so ``X`` is the window variance about the window mean of all lines
+    together (the cross terms between meshes included); its expectation given the line grids
+    adds the meshes' own expectations, since lines of independent phase do not correlate.
 
     Parameters
     ----------
     system : LinearSystem
-        The constant-stiffness model with ``len(signals)`` meshes.
+        The constant-stiffness model (mean stiffness, the run's ``c_t``) with
+        ``len(signals)`` meshes.
     signals : sequence of ErrorSignal
         The rollout's error lines of each mesh (``system.mesh_names`` order).
     spectra : sequence of ErrorSpectrum
@@ -169,7 +138,8 @@ def meshes_window_control(system: LinearSystem, signals, spectra, t0_s: float,
     Returns
     -------
     X, m : ndarray, shape (ndof,)
-        Window variance of the steady response [SI^2] and its conditional expectation.
+        Window variance of the steady response [SI^2] and its expectation given the
+        rollout's line grids.
     """
     ws, cs, ms = [], [], []
     for i, (sig, spec) in enumerate(zip(signals, spectra)):

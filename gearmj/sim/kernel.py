@@ -47,7 +47,7 @@ from gearmj.analytic.excitation.spectra import ErrorSpectrum
 from gearmj.analytic.lti.system import LinearSystem
 
 from gearmj.sim.config import Start
-from gearmj.sim.control_variate import meshes_window_control, window_control
+from gearmj.sim.control_variate import window_control
 from gearmj.sim.guards import LINEAR_HINT, MujocoWarnings, SimulationDiverged, check_warnings
 from gearmj.sim.plan import EnsemblePlan, GroupResult
 from gearmj.sim.stats import StreamStats
@@ -204,10 +204,5 @@ def _controls(plan: EnsemblePlan, system: LinearSystem, meshes: list[tuple],
     ``meshes`` holds each rollout's error signal of every mesh."""
     dt = plan.config.timestep_s
     t0 = (plan.first_kept + 1) * dt  # the state after step j is at (j + 1) dt
-    if system.n_mesh == 1:
-        pairs = [window_control(system, row[0], plan.spectrum, t0, dt, samples)
-                 for row in meshes]
-    else:
-        pairs = [meshes_window_control(system, row, plan.spectra, t0, dt, samples)
-                 for row in meshes]
+    pairs = [window_control(system, row, plan.spectra, t0, dt, samples) for row in meshes]
     return np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
