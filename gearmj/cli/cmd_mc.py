@@ -6,7 +6,7 @@ The options choose the analysis (:mod:`gearmj.cli.contract_table` lists each one
 * ``--error-model production``, one gearbox a rollout: :mod:`gearmj.cli.mc_batch`;
 * a loaded or time-varying mesh (``--mesh-stiffness``, torques, backlash, or a ``--train``
   mesh with a stiffness model or backlash of its own): :mod:`gearmj.cli.mc_loaded`;
-* else the stationary error model, here: every DOF and force with its 95 % interval and a
+* else the stationary error model, here (one function for every model): every DOF and force with its 95 % interval and a
   ``z`` against the analytic mean square, on the packaged pair or a ``--train`` description
   (each mesh with its own error spectrum: the description's keys, else the command line's).
 """
@@ -39,6 +39,7 @@ from gearmj.sim.ensemble import Start, run_ensemble
 from gearmj.sim.integrator import DEFAULT_TIMESTEP_S
 from gearmj.sim.intervals import stationary_forms
 from gearmj.sim.results import summarise
+from gearmj.sim.strategies import compiled_linear
 
 __all__ = ["register"]
 
@@ -133,18 +134,47 @@ def _mc(args: argparse.Namespace) -> int:
         from gearmj.cli.mc_loaded import mc_loaded
 
         return mc_loaded(args, bar_for)
-    if args.train is not None:
-        return _ensemble_described(args, bar_for)
-    return _ensemble_packaged(args, measured, bar_for)
+    return _ensemble(args, measured, bar_for)
 
 
-def _ensemble_packaged(args: argparse.Namespace, measured: bool, bar_for) -> int:
-    """The stationary ensemble of the packaged pair (or of a measured time record)."""
-    params, spectrum, integrator, gm = packaged_inputs(args, measured=measured)
-    system = extract_system(gm)
+def _stationary_inputs(args: argparse.Namespace, measured: bool):
+    """The model, its matrices, force outputs, one excitation per mesh, the integrator and
+    the compiled model of the options: the packaged pair (or a measured time record on it)
+    or a ``--train`` description (each mesh's own error keys, else the command line's)."""
+    if args.train is None:
+        params, spectrum, integrator, gm = packaged_inputs(args, measured=measured)
+        system = extract_system(gm)
+        return (gm.params, system, pair_force_outputs(params, system), (spectrum,),
+                integrator, gm)
+    if args.duration is None:
+        raise InputError("--duration SECONDS is required for the stationary error model")
+    choice = model_from(args)
+    integrator = integrator_from(args)
+    return (choice.train, choice.system, choice.forces, spectra_from(args, choice),
+            integrator, None)
+
+
+def _ensemble(args: argparse.Namespace, measured: bool, bar_for) -> int:
+    """The stationary ensemble of any model: every DOF and bearing and mesh force with its
+    interval and a ``z`` against the analytic mean square, from the exact law of the
+    ensemble mean square (:func:`gearmj.sim.intervals.stationary_forms`, one spectrum per
+    mesh).  The JSON names each mesh's error and, for a description, its file.
+
+    Raises
+    ------
+    InputError
+        For a bad description, options the model does not take, or refused run inputs.
+    """
+    model, system, force_map, spectra, integrator, compiled = _stationary_inputs(args, measured)
+    excitation = spectra[0] if len(spectra) == 1 else spectra
     timestep = args.timestep
     if timestep is None:
-        timestep = auto_timestep(gm, system, spectrum, integrator, bound=args.bias_bound)
+        timestep = DEFAULT_TIMESTEP_S
+        if all(s is spectra[0] for s in spectra):  # one spectrum: the bias step search
+            gm, gm_system = ((compiled, system) if compiled is not None else
+                             compiled_linear(model, DEFAULT_TIMESTEP_S, integrator))
+            timestep = auto_timestep(gm, gm_system, spectra[0], integrator,
+                                     bound=args.bias_bound)
     config = ensemble_config(args, timestep_s=timestep, integrator=integrator)
     if args.out:
         check_writable_dir(args.out)  # fail now, not after the ensemble
@@ -152,96 +182,43 @@ def _ensemble_packaged(args: argparse.Namespace, measured: bool, bar_for) -> int
     if not args.control_variate:
         raise InputError("--no-control-variate applies to loaded runs only (--mesh-stiffness, "
                          "--input-torque, --backlash)")
-    analytic = mean_square(system, spectrum)
-    force_map = pair_force_outputs(params, system)
-    forces = output_mean_square(system, force_map, spectrum)
+    analytic = mean_square(system, excitation)
+    forces = output_mean_square(system, force_map, excitation)
     with executor_from(args) as executor:
-        run = run_ensemble(spectrum, config, model=gm.params, progress=bar, executor=executor)
+        run = run_ensemble(excitation, config, model=model, progress=bar, executor=executor)
     result = summarise(run, analytic_rms=dict(zip(analytic.dofs, map(float, analytic.rms))),
                        analytic_force_rms=dict(zip(forces.names, map(float, forces.rms))),
-                       forms=stationary_forms(system, spectrum, run, outputs=force_map))
+                       forms=stationary_forms(system, excitation, run, outputs=force_map))
     for line in result.interval_warnings:
         print(f"gearmj: warning: {line}", file=sys.stderr)
     keep_and_write(run, result, requested=config.rollouts, out_dir=args.out)
-    if args.json:
-        print(dumps({**result.to_json(), **(measured_facts(args) if measured else {})}))
-    else:
-        bias = run.integrator_bias.as_map() if run.integrator_bias is not None else {}
-        rows = [[d, dof_unit(d), result.mean[d].value, result.sd[d].value, result.rms[d].value,
-                 result.rms[d].lo, result.rms[d].hi, result.analytic_rms[d],
-                 bias.get(d, float("nan")),
-                 result.z_scores()[d] if run.completed > 1 else float("nan")]
-                for d in result.dofs]
-        zf = result.force_z_scores() if run.completed > 1 else {}
-        rows += [[f, "N", result.force_mean[f].value, result.force_sd[f].value,
-                  result.force_rms[f].value, result.force_rms[f].lo, result.force_rms[f].hi,
-                  result.analytic_force_rms[f], float("nan"), zf.get(f, float("nan"))]
-                 for f in result.forces]
-        print(format_table(["output", "unit", "mean", "sd", "rms", "rms lo95", "rms hi95",
-                            "analytic rms", "bias", "z(ms)"], rows))
-        print(f"\n{run.completed} rollouts x {run.n_steps} steps, {config.integrator.value} "
-              f"dt={config.timestep_s:g} s, transient {run.config.transient_s:.4g} s, "
-              f"{run.steps_per_second:,.0f} steps/s")
-    return 130 if run.interrupted else 0
-
-
-def _ensemble_described(args: argparse.Namespace, bar_for) -> int:
-    """The stationary ensemble of a ``--train`` description: the same JSON as the pair's plus
-    ``dofs``, ``forces``, the force figures (named as in ``gearmj analytic --train FILE
-    --json``), each mesh's error and the file.  The mean-square intervals and z-scores come
-    from the exact law of the ensemble mean square, as the pair's
-    (:func:`gearmj.sim.intervals.stationary_forms` with one spectrum per mesh).
-
-    Raises
-    ------
-    InputError
-        For a bad description, options the description does not take, or refused run inputs.
-    """
-    from gearmj.sim.strategies import compiled_train
-
-    if args.duration is None:
-        raise InputError("--duration SECONDS is required for the stationary error model")
-    choice = model_from(args)
-    spectra = spectra_from(args, choice)
-    integrator = integrator_from(args)
-    timestep = args.timestep
-    if timestep is None:
-        timestep = DEFAULT_TIMESTEP_S
-        if all(s is spectra[0] for s in spectra):  # one spectrum: the bias step search
-            tm, system = compiled_train(choice.train, DEFAULT_TIMESTEP_S, integrator)
-            timestep = auto_timestep(tm, system, spectra[0], integrator, bound=args.bias_bound)
-    config = ensemble_config(args, timestep_s=timestep, integrator=integrator)
-    if args.out:
-        check_writable_dir(args.out)
-    analytic = mean_square(choice.system, spectra)
-    forces = output_mean_square(choice.system, choice.forces, spectra)
-    with executor_from(args) as executor:
-        run = run_ensemble(spectra, config, model=choice.train, progress=bar_for(config),
-                           executor=executor)
-    result = summarise(run, analytic_rms=dict(zip(analytic.dofs, map(float, analytic.rms))),
-                       analytic_force_rms=dict(zip(forces.names, map(float, forces.rms))),
-                       forms=stationary_forms(choice.system, spectra, run,
-                                              outputs=choice.forces))
-    for line in result.interval_warnings:
-        print(f"gearmj: warning: {line}", file=sys.stderr)
-    keep_and_write(run, result, requested=config.rollouts, out_dir=args.out)
+    source = getattr(model, "source", None)
     if args.json:
         data = result.to_json()
-        data["meshes"] = {m: {"error_variance_m2": s.variance_m2, "band_hz": list(s.band_hz)}
-                          for m, s in zip(choice.system.mesh_names, spectra)}
-        data["train"] = choice.train.source
+        if measured:
+            data.update(measured_facts(args))
+        else:
+            data["meshes"] = {m: {"error_variance_m2": s.variance_m2,
+                                  "band_hz": list(s.band_hz)}
+                              for m, s in zip(system.mesh_names, spectra)}
+        if source is not None:
+            data["train"] = source
         print(dumps(data))
         return 130 if run.interrupted else 0
+    bias = run.integrator_bias.as_map() if run.integrator_bias is not None else {}
     z = result.z_scores() if run.completed > 1 else {}
     zf = result.force_z_scores() if run.completed > 1 else {}
-    rows = [[d, dof_unit(d), result.rms[d].value, result.rms[d].lo, result.rms[d].hi,
-             result.analytic_rms[d], z.get(d, float("nan"))] for d in result.dofs]
-    rows += [[f, "N", result.force_rms[f].value, result.force_rms[f].lo,
-              result.force_rms[f].hi, result.analytic_force_rms[f], zf.get(f, float("nan"))]
-             for f in result.forces]
-    print(format_table(["output", "unit", "rms", "rms lo95", "rms hi95", "analytic rms",
-                        "z(ms)"], rows))
-    print(f"\n{choice.train.source}: {run.completed} rollouts x {run.n_steps} steps, "
+    nan = float("nan")
+    rows = [[d, dof_unit(d), result.mean[d].value, result.sd[d].value, result.rms[d].value,
+             result.rms[d].lo, result.rms[d].hi, result.analytic_rms[d], bias.get(d, nan),
+             z.get(d, nan)] for d in result.dofs]
+    rows += [[f, "N", result.force_mean[f].value, result.force_sd[f].value,
+              result.force_rms[f].value, result.force_rms[f].lo, result.force_rms[f].hi,
+              result.analytic_force_rms[f], nan, zf.get(f, nan)] for f in result.forces]
+    print(format_table(["output", "unit", "mean", "sd", "rms", "rms lo95", "rms hi95",
+                        "analytic rms", "bias", "z(ms)"], rows))
+    where = f"{source}: " if source is not None else ""
+    print(f"\n{where}{run.completed} rollouts x {run.n_steps} steps, "
           f"{config.integrator.value} dt={config.timestep_s:g} s, transient "
           f"{run.config.transient_s:.4g} s, {run.steps_per_second:,.0f} steps/s")
     return 130 if run.interrupted else 0

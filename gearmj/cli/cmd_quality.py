@@ -27,8 +27,6 @@ from gearmj.cli.options import add_param_options, params_from
 from gearmj.cli.production_options import ERROR_MODELS, add_production_options
 from gearmj.cli.scheduler import add_scheduler_options, executor_from
 from gearmj.io.output import dumps, format_table
-from gearmj.model.extract import extract_system
-from gearmj.model.template import build_model
 
 __all__ = ["register"]
 
@@ -173,7 +171,8 @@ def _table(args: argparse.Namespace, mapping: ClassMapping,
                                  **dict(zip(forces.names, map(float, forces.rms)))})
     if args.confirm:
         out["mc_confirmation"] = _confirm(args, table, res.error_sd_of, band, reading,
-                                          params=params, train=train, forces=choice.forces)
+                                          model=train if train is not None else params,
+                                          forces=choice.forces)
     if args.json:
         print(dumps(out))
         return 0
@@ -207,7 +206,7 @@ def _table(args: argparse.Namespace, mapping: ClassMapping,
 
 
 def _confirm(args: argparse.Namespace, table, error_sd_of, band: tuple[float, float],
-             reading: PsdReading, *, params=None, train=None, forces=None) -> list[dict]:
+             reading: PsdReading, *, model, forces) -> list[dict]:
     """MuJoCo ensembles at the ``--confirm`` classes against the analytic RMS of each output.
 
     Every class is one plan (each mesh driven at its own error SD of that class, white over
@@ -226,10 +225,10 @@ def _confirm(args: argparse.Namespace, table, error_sd_of, band: tuple[float, fl
         Error band [Hz].
     reading : PsdReading
         SD-to-level convention.
-    params : GearParams, optional
-        The packaged pair's parameters (without ``train``).
-    train, forces : Train and OutputMap, optional
-        A ``--train`` description and its force outputs.
+    model : GearParams or Train
+        The description: the packaged pair's parameters or a ``--train`` description.
+    forces : OutputMap
+        Its bearing and mesh force outputs.
 
     Returns
     -------
@@ -247,20 +246,10 @@ def _confirm(args: argparse.Namespace, table, error_sd_of, band: tuple[float, fl
     from gearmj.sim.bias import DEFAULT_BIAS_BOUND
     from gearmj.sim.ensemble import MonteCarloConfig, plan_ensemble
     from gearmj.sim.integrator import DEFAULT_TIMESTEP_S
-    from gearmj.sim.strategies import compiled_train
+    from gearmj.sim.strategies import compiled_linear
     from gearmj.sim.results import summarise
 
-    if train is None:
-        compiled = build_model(params)
-        system = extract_system(compiled)
-
-        def plan(spectra, cfg):
-            return plan_ensemble(spectra, cfg, model=compiled.params)
-    else:
-        compiled, system = compiled_train(train, DEFAULT_TIMESTEP_S, Integrator.RK4)
-
-        def plan(spectra, cfg):
-            return plan_ensemble(spectra, cfg, model=train, outputs=forces)
+    compiled, system = compiled_linear(model, DEFAULT_TIMESTEP_S, Integrator.RK4)
     plans, rows, seeds, steps = [], [], [], []
     for c in args.confirm:  # every class is one plan; all are submitted together
         row = table.row(c)
@@ -272,7 +261,7 @@ def _confirm(args: argparse.Namespace, table, error_sd_of, band: tuple[float, fl
               if len(set(sds.values())) == 1 else DEFAULT_TIMESTEP_S)
         cfg = MonteCarloConfig(rollouts=args.rollouts, duration_s=args.duration, seed=seed,
                                timestep_s=dt)
-        plans.append(plan(spectra, cfg))
+        plans.append(plan_ensemble(spectra, cfg, model=model, outputs=forces))
         rows.append(row)
         seeds.append(seed)
         steps.append(dt)
