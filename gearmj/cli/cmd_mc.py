@@ -6,9 +6,10 @@ The options choose the analysis (:mod:`gearmj.cli.contract_table` lists each one
 * ``--error-model production``, one gearbox a rollout: :mod:`gearmj.cli.mc_batch`;
 * a loaded or time-varying mesh (``--mesh-stiffness``, torques, backlash, or a ``--train``
   mesh with a stiffness model or backlash of its own): :mod:`gearmj.cli.mc_loaded`;
-* else the stationary error model, here (one function for every model): every DOF and force with its 95 % interval and a
-  ``z`` against the analytic mean square, on the packaged pair or a ``--train`` description
-  (each mesh with its own error spectrum: the description's keys, else the command line's).
+* else the stationary error model, here, one function for every model: every DOF and force
+  with its 95 % interval and a ``z`` against the analytic mean square, on the packaged pair
+  or a ``--train`` description (each mesh with its own error spectrum: the description's
+  keys, else the command line's).
 """
 
 from __future__ import annotations
