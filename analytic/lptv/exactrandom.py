@@ -23,7 +23,7 @@ from gearmj.analytic.excitation.spectra import ErrorSpectrum
 from gearmj.analytic.lptv.htf import RandomResponse
 from gearmj.analytic.lptv.levelpower import SegmentForm, cycle_power, segment_form
 
-__all__ = ["kronrod_rule", "initial_panels", "SegmentForm", "segment_form", "cycle_power",
+__all__ = ["kronrod_rule", "initial_panels", "panel_quadrature", "SegmentForm", "segment_form", "cycle_power",
            "exact_random_response", "KRONROD_NODES", "KRONROD_WEIGHTS", "GAUSS_WEIGHTS"]
 
 #: Kronrod nodes on [0, 1] of the 15-point rule (the 7-point Gauss nodes are 1, 3, 5, 7)
@@ -81,6 +81,87 @@ def initial_panels(spectra: Sequence[ErrorSpectrum],
     return out
 
 
+def panel_quadrature(spectra: Sequence[ErrorSpectrum], strip: float, evaluate, *, rtol: float,
+                     nout: int, extra_shape: tuple[int, ...] = (),
+                     too_slow: str) -> tuple[NDArray, NDArray, NDArray | None, int]:
+    """Adaptive G7-K15 integral of ``2 S_m(w) f(m, w)`` over every mesh's positive band.
+
+    The bands start as :func:`initial_panels` of width ``min(strip, total width)``; a panel is
+    halved until its ``|K15 - G7|``, relative to each output's running total, is below its
+    share ``rtol (b - a) / total width`` for every output.
+
+    Parameters
+    ----------
+    spectra : sequence of ErrorSpectrum
+        Two-sided error PSD of each mesh; at least one with a non-zero variance.
+    strip : float
+        Half-width of the integrand's analytic strip [rad/s] (``inf``: none).
+    evaluate : callable
+        ``evaluate(mesh, w) -> (f, extra)`` at the nodes (mesh indices and frequencies
+        [rad/s]): ``f`` of shape (N, nout), and ``extra`` of shape (N, *extra_shape) that is
+        integrated alongside with the 15-point rule (``None`` without ``extra_shape``).
+    rtol : float
+        Relative accuracy of every output.
+    nout : int
+        Outputs of ``f``.
+    extra_shape : tuple of int
+        Shape of each node's ``extra`` (empty: none).
+    too_slow : str
+        The message of the :class:`InputError` raised past :data:`MAX_PANELS` panels.
+
+    Returns
+    -------
+    integral, error : ndarray, shape (nout,)
+        The K15 integral and the sum of the accepted panels' ``|K15 - G7|``.
+    extra : ndarray, shape extra_shape, or None
+        The K15 integral of ``2 S extra``.
+    nodes : int
+        Frequency nodes evaluated.
+    """
+    sp = tuple(spectra)
+    width = sum(b - a for a, b in (s.band_rad_s for s in sp if s.variance_m2 > 0.0))
+    pending = initial_panels(sp, min(strip, width))
+    x, wk, wg = kronrod_rule()
+    done_k, done_e = np.zeros(nout), np.zeros(nout)
+    done_x = np.zeros(extra_shape) if extra_shape else None
+    ones = (1,) * len(extra_shape)
+    nodes = 0
+    while pending:
+        if nodes > 15 * MAX_PANELS:
+            raise InputError(too_slow)
+        P = len(pending)
+        mesh = np.repeat([q[0] for q in pending], 15)
+        a = np.array([q[1] for q in pending])[:, None]
+        b = np.array([q[2] for q in pending])[:, None]
+        w = (0.5 * (a + b) + 0.5 * (b - a) * x).ravel()
+        half = (0.5 * (b - a)).ravel()
+        dens = np.empty(w.size)
+        for m in np.unique(mesh):
+            on = mesh == m
+            dens[on] = 2.0 * sp[m].S(w[on])  # both signs of w
+        power, extra = evaluate(mesh, w)
+        f = (dens[:, None] * power).reshape(P, 15, nout)
+        ik = half[:, None] * np.einsum("pqd,q->pd", f, wk)
+        ig = half[:, None] * np.einsum("pqd,q->pd", f, wg)
+        nodes += w.size
+        total = done_k + ik.sum(axis=0)
+        scale = np.where(total > 0, total, np.inf)
+        ok = (np.abs(ik - ig) / scale).max(axis=1) <= rtol * (b - a).ravel() / width
+        done_k += ik[ok].sum(axis=0)
+        done_e += np.abs(ik - ig)[ok].sum(axis=0)
+        if done_x is not None:
+            g = (dens.reshape((-1,) + ones) * extra).reshape((P, 15) + tuple(extra_shape))
+            done_x += (half.reshape((-1,) + ones)
+                       * np.einsum("pq...,q->p...", g, wk))[ok].sum(axis=0)
+        nxt = []
+        for q, good, lo, hi in zip(pending, ok, a.ravel(), b.ravel()):
+            if not good:
+                mid = 0.5 * (lo + hi)
+                nxt.extend([(q[0], float(lo), float(mid)), (q[0], float(mid), float(hi))])
+        pending = nxt
+    return done_k, done_e, done_x, nodes
+
+
 def exact_random_response(form: SegmentForm, spectra: Sequence[ErrorSpectrum],
                           floquet_multipliers: ArrayLike, *, rtol: float,
                           n_phases: int = 32, phases: ArrayLike | None = None,
@@ -131,28 +212,10 @@ def exact_random_response(form: SegmentForm, spectra: Sequence[ErrorSpectrum],
     mu = float(np.max(np.abs(np.asarray(floquet_multipliers, complex))))
     strip = -np.log(mu) / form.period_s if 0.0 < mu < 1.0 else np.inf
     bands = [s.band_rad_s for s in sp if s.variance_m2 > 0.0]
-    total_width = sum(b - a for a, b in bands)
     if not bands:
         return RandomResponse(np.zeros(nout), phases, np.zeros((n_phases, nout)), 0.0, 0)
-    strip = min(strip, total_width)
-    pending = initial_panels(sp, strip)
-    x, wk, wg = kronrod_rule()
-    done_k, done_e, done_at = np.zeros(nout), np.zeros(nout), np.zeros((n_phases, nout))
-    nodes = 0
-    while pending:
-        if nodes > 15 * MAX_PANELS:
-            raise InputError(f"the frequency quadrature did not reach {rtol:g} with "
-                             f"{MAX_PANELS} panels; raise --rtol")
-        P = len(pending)
-        mesh = np.repeat([p[0] for p in pending], 15)
-        a = np.array([p[1] for p in pending])[:, None]
-        b = np.array([p[2] for p in pending])[:, None]
-        w = (0.5 * (a + b) + 0.5 * (b - a) * x).ravel()
-        half = (0.5 * (b - a)).ravel()
-        dens = np.empty(w.size)
-        for m in np.unique(mesh):
-            on = mesh == m
-            dens[on] = 2.0 * sp[m].S(w[on])  # both signs of w
+
+    def evaluate(mesh: NDArray, w: NDArray) -> tuple[NDArray, NDArray]:
         power = np.empty((w.size, nout))
         at = np.empty((w.size, n_phases, nout))
         step = int(np.clip(CHUNK_ENTRIES // (form.combo.size * form.lam.shape[1]), 15,
@@ -163,27 +226,12 @@ def exact_random_response(form: SegmentForm, spectra: Sequence[ErrorSpectrum],
             sl = slice(i, i + step)
             power[sl], at[sl] = cycle_power(form, mesh[sl], w[sl], phases=phases,
                                             levels=levels)
-        f = (dens[:, None] * power).reshape(P, 15, nout)
-        ik = half[:, None] * np.einsum("pqd,q->pd", f, wk)
-        ig = half[:, None] * np.einsum("pqd,q->pd", f, wg)
-        ak = half[:, None, None] * np.einsum("pqkd,q->pkd",
-                                             (dens[:, None, None] * at).reshape(P, 15, n_phases,
-                                                                                nout), wk)
-        nodes += w.size
-        total = done_k + ik.sum(axis=0)
-        scale = np.where(total > 0, total, np.inf)
-        err = np.abs(ik - ig) / scale  # (P, nout)
-        share = rtol * (b - a).ravel() / total_width
-        ok = err.max(axis=1) <= share
-        done_k += ik[ok].sum(axis=0)
-        done_e += np.abs(ik - ig)[ok].sum(axis=0)
-        done_at += ak[ok].sum(axis=0)
-        nxt = []
-        for p, good, lo, hi in zip(pending, ok, a.ravel(), b.ravel()):
-            if not good:
-                mid = 0.5 * (lo + hi)
-                nxt.extend([(p[0], float(lo), float(mid)), (p[0], float(mid), float(hi))])
-        pending = nxt
+        return power, at
+
+    done_k, done_e, done_at, nodes = panel_quadrature(
+        sp, strip, evaluate, rtol=rtol, nout=nout, extra_shape=(n_phases, nout),
+        too_slow=(f"the frequency quadrature did not reach {rtol:g} with {MAX_PANELS} "
+                  "panels; raise --rtol"))
     scale = np.where(done_k > 0, done_k, np.inf)
     return RandomResponse(done_k, phases, done_at, float(np.max(done_e / scale, initial=0.0)),
                           nodes)

@@ -30,9 +30,8 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from gearmj.analytic.errors import InputError
 from gearmj.analytic.excitation.spectra import ErrorSpectrum
-from gearmj.analytic.lptv.exactrandom import MAX_PANELS, initial_panels, kronrod_rule
+from gearmj.analytic.lptv.exactrandom import panel_quadrature
 from gearmj.analytic.lti.outputs import OutputMap
 from gearmj.analytic.lti.system import LinearSystem
 from gearmj.model.template import Integrator
@@ -144,45 +143,19 @@ def discrete_random_variance(system: LinearSystem, kbar: NDArray, spectra: Seque
         return out
 
     sp = tuple(spectra)
-    bands = [s.band_rad_s for s in sp if s.variance_m2 > 0.0]
-    if not bands:
+    if not any(s.variance_m2 > 0.0 for s in sp):
         return np.zeros(nout)
-    width = sum(b - a for a, b in bands)
-    pending = initial_panels(sp, min(strip_rad_s, width))
-    x, wk, wg = kronrod_rule()
-    done = np.zeros(nout)
-    nodes = 0
-    while pending:
-        if nodes > 15 * MAX_PANELS:
-            raise InputError(f"the random orbit's frequency quadrature did not reach {rtol:g}")
-        Pn = len(pending)
-        mesh = np.repeat([q[0] for q in pending], 15)
-        a = np.array([q[1] for q in pending])[:, None]
-        b = np.array([q[2] for q in pending])[:, None]
-        w = (0.5 * (a + b) + 0.5 * (b - a) * x).ravel()
-        hw = (0.5 * (b - a)).ravel()
-        dens = np.empty(w.size)
-        for m in np.unique(mesh):
-            on = mesh == m
-            dens[on] = 2.0 * sp[m].S(w[on])
+
+    def evaluate(mesh: NDArray, w: NDArray) -> tuple[NDArray, None]:
         pw = np.empty((w.size, nout))
         for i in range(0, w.size, CHUNK_NODES):
             sl = slice(i, i + CHUNK_NODES)
             for m in np.unique(mesh[sl]):
                 on = np.flatnonzero(mesh[sl] == m) + i
                 pw[on] = power(m, w[on])
-        f = (dens[:, None] * pw).reshape(Pn, 15, nout)
-        ik = hw[:, None] * np.einsum("pqd,q->pd", f, wk)
-        ig = hw[:, None] * np.einsum("pqd,q->pd", f, wg)
-        nodes += w.size
-        total = done + ik.sum(axis=0)
-        scale = np.where(total > 0, total, np.inf)
-        ok = (np.abs(ik - ig) / scale).max(axis=1) <= rtol * (b - a).ravel() / width
-        done += ik[ok].sum(axis=0)
-        nxt = []
-        for q, good, lo, hi in zip(pending, ok, a.ravel(), b.ravel()):
-            if not good:
-                mid = 0.5 * (lo + hi)
-                nxt.extend([(q[0], float(lo), float(mid)), (q[0], float(mid), float(hi))])
-        pending = nxt
+        return pw, None
+
+    done, _, _, _ = panel_quadrature(
+        sp, strip_rad_s, evaluate, rtol=rtol, nout=nout,
+        too_slow=f"the random orbit's frequency quadrature did not reach {rtol:g}")
     return done
