@@ -23,8 +23,9 @@ from gearmj.analytic.excitation.spectra import ErrorSpectrum
 from gearmj.analytic.lptv.htf import RandomResponse
 from gearmj.analytic.lptv.levelpower import SegmentForm, cycle_power, segment_form
 
-__all__ = ["kronrod_rule", "initial_panels", "panel_quadrature", "SegmentForm", "segment_form", "cycle_power",
-           "exact_random_response", "KRONROD_NODES", "KRONROD_WEIGHTS", "GAUSS_WEIGHTS"]
+__all__ = ["kronrod_rule", "initial_panels", "panel_quadrature", "SegmentForm", "segment_form",
+           "cycle_power", "exact_random_response", "KRONROD_NODES", "KRONROD_WEIGHTS",
+           "GAUSS_WEIGHTS"]
 
 #: Kronrod nodes on [0, 1] of the 15-point rule (the 7-point Gauss nodes are 1, 3, 5, 7)
 KRONROD_NODES = np.array([

@@ -187,6 +187,7 @@ def loaded_run(plan: EnsemblePlan, parts: Sequence[GroupResult], stats: RolloutS
         force_stats = RolloutStats.concatenate([p.output_stats for p in parts])
     return LoadedRun(
         plan.config, stats, plan.dofs, plan.n_steps, elapsed_s, completed, interrupted,
-        trace_t_s, trace, plan.loaded, plan.loaded.mesh_names, plan.params, lost, peaks, float(accel.mean()),
-        method, cv_x, cv_m, integrator_bias=plan.integrator_bias, forces=forces,
+        trace_t_s, trace, plan.loaded, plan.loaded.mesh_names, plan.params, lost, peaks,
+        float(accel.mean()), method, cv_x, cv_m, integrator_bias=plan.integrator_bias,
+        forces=forces,
         force_stats=force_stats)
