@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import re
 import sys
+import warnings
 from collections.abc import Sequence
 
 from gearmj.analytic.errors import InputError
@@ -83,6 +84,11 @@ def short_help(parser: argparse.ArgumentParser) -> str:
     return "\n".join(lines)
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A library warning on stderr as ``gearmj: warning: ...`` (no file name, no source)."""
+    print(f"gearmj: warning: {message}", file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``gearmj`` console script; returns the exit status."""
     try:
@@ -96,7 +102,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         from gearmj.cli.contract_table import CONDITIONS, TABLE
 
         enforce(parser, argv, args, TABLE, CONDITIONS)  # an option the analysis does not use is refused
-        return int(args.run(args))
+        with warnings.catch_warnings():  # the library's warnings as one line each, no source
+            warnings.showwarning = _one_line_warning
+            return int(args.run(args))
     except InputError as exc:
         print(f"gearmj: error: {exc}", file=sys.stderr)
         return 2
