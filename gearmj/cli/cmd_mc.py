@@ -19,13 +19,13 @@ import sys
 
 from gearmj.analytic.errors import InputError
 from gearmj.analytic.lti.meansquare import mean_square
-from gearmj.analytic.lti.outputs import output_mean_square, pair_force_outputs
+from gearmj.analytic.lti.outputs import output_mean_square
 
 from gearmj.cli.error_file import (add_error_file_options, error_files_requested, mc_measured,
-                                   measured_facts)
+                                   measured_facts, measured_spectrum)
 from gearmj.cli.loaded_setup import any_own_stiffness
 from gearmj.cli.mcrun import (_announcing, auto_timestep, ensemble_config, integrator_from,
-                              keep_and_write, packaged_inputs, wall_time_notice)
+                              keep_and_write, wall_time_notice)
 from gearmj.cli.model_option import add_train_option, model_from, spectra_from
 from gearmj.cli.options import (add_error_options, add_loaded_options, add_param_options,
                                 loaded_requested)
@@ -33,7 +33,6 @@ from gearmj.cli.production_options import ERROR_MODELS, add_production_options
 from gearmj.cli.scheduler import add_scheduler_options, executor_from
 from gearmj.io.output import check_writable_dir, dof_unit, dumps, format_table
 from gearmj.io.progress import ProgressBar
-from gearmj.model.extract import extract_system
 from gearmj.model.template import Integrator
 from gearmj.sim.bias import DEFAULT_BIAS_BOUND
 from gearmj.sim.ensemble import Start, run_ensemble
@@ -139,20 +138,14 @@ def _mc(args: argparse.Namespace) -> int:
 
 
 def _stationary_inputs(args: argparse.Namespace, measured: bool):
-    """The model, its matrices, force outputs, one excitation per mesh, the integrator and
-    the compiled model of the options: the packaged pair (or a measured time record on it)
-    or a ``--train`` description (each mesh's own error keys, else the command line's)."""
-    if args.train is None:
-        params, spectrum, integrator, gm = packaged_inputs(args, measured=measured)
-        system = extract_system(gm)
-        return (gm.params, system, pair_force_outputs(params, system), (spectrum,),
-                integrator, gm)
+    """The description as built, its matrices, force outputs, one excitation per mesh and
+    the integrator of the options, for any model: each mesh's own error keys, else the
+    command line's (or a measured time record on the packaged pair)."""
     if args.duration is None:
         raise InputError("--duration SECONDS is required for the stationary error model")
     choice = model_from(args)
-    integrator = integrator_from(args)
-    return (choice.train, choice.system, choice.forces, spectra_from(args, choice),
-            integrator, None)
+    spectra = (measured_spectrum(args),) if measured else spectra_from(args, choice)
+    return choice.description, choice.system, choice.forces, spectra, integrator_from(args)
 
 
 def _ensemble(args: argparse.Namespace, measured: bool, bar_for) -> int:
@@ -166,14 +159,13 @@ def _ensemble(args: argparse.Namespace, measured: bool, bar_for) -> int:
     InputError
         For a bad description, options the model does not take, or refused run inputs.
     """
-    model, system, force_map, spectra, integrator, compiled = _stationary_inputs(args, measured)
+    model, system, force_map, spectra, integrator = _stationary_inputs(args, measured)
     excitation = spectra[0] if len(spectra) == 1 else spectra
     timestep = args.timestep
     if timestep is None:
         timestep = DEFAULT_TIMESTEP_S
         if all(s is spectra[0] for s in spectra):  # one spectrum: the bias step search
-            gm, gm_system = ((compiled, system) if compiled is not None else
-                             compiled_linear(model, DEFAULT_TIMESTEP_S, integrator))
+            gm, gm_system = compiled_linear(model, DEFAULT_TIMESTEP_S, integrator)
             timestep = auto_timestep(gm, gm_system, spectra[0], integrator,
                                      bound=args.bias_bound)
     config = ensemble_config(args, timestep_s=timestep, integrator=integrator)

@@ -2,11 +2,11 @@
 
 The packaged pair and a ``--train`` description take one path.  The case (stiffness per mesh,
 operating point, static load, error spectra, and the periodic error of a geometry mesh's
-static TE) is the one ``gearmj analytic`` builds (:func:`gearmj.cli.loaded_setup.loaded_case`);
-the packaged pair's operating point is resolved from the options' :class:`LoadedConfig`
-(:func:`gearmj.sim.loaded.resolve_point`, the inputs the pair printed its numbers with), and
-the run is the one loaded plan, :func:`gearmj.sim.loadedmeshes.plan_loaded_meshes`, of the
-pair's parameters or of the train.  The step is ``--timestep`` or the largest common period
+static TE) is the one ``gearmj analytic`` builds (:func:`gearmj.cli.loaded_setup.loaded_case`),
+and every input of the run comes from it: the run is the one loaded plan,
+:func:`gearmj.sim.loadedmeshes.plan_loaded_meshes`, of the pair's parameters or of the train.
+The packaged pair's JSON also reports its operating point as the options gave it (a
+:class:`LoadedConfig`).  The step is ``--timestep`` or the largest common period
 / N whose predicted bias stays within ``--bias-bound``
 (:func:`gearmj.sim.loadedstep.loaded_model_step`); a ``--timestep`` must keep it there too.
 
@@ -25,15 +25,13 @@ import sys
 from gearmj.analytic.errors import InputError
 from gearmj.analytic.lptv.response import lptv_response
 
-from gearmj.cli.error_file import error_files_requested
 from gearmj.cli.loaded_reference import reference_keys
 from gearmj.cli.loaded_setup import loaded_case
-from gearmj.cli.mcrun import ensemble_config, integrator_from, keep_and_write, packaged_inputs
+from gearmj.cli.mcrun import ensemble_config, integrator_from, keep_and_write
 from gearmj.cli.scheduler import executor_from
 from gearmj.io.output import check_writable_dir, dof_unit, dumps, format_table
 from gearmj.sim.config import LoadedConfig
 from gearmj.sim.integrator import DEFAULT_TIMESTEP_S
-from gearmj.sim.loaded import resolve_point
 from gearmj.sim.loadedmeshes import (one_spectrum, plan_bias, plan_loaded_meshes,
                                      predict_plan_bias)
 from gearmj.sim.loadedstep import loaded_model_step
@@ -45,12 +43,13 @@ __all__ = ["mc_loaded", "loaded_inputs"]
 def loaded_inputs(args: argparse.Namespace):
     """The model, spectra, plan inputs, given operating point and LPTV case of the options.
 
-    Returns ``(model, spectra, inputs, point, case)``: the train or the packaged pair's
-    parameters (every mesh at its cycle mean), one error spectrum per mesh, the keyword
-    inputs of :func:`gearmj.sim.loadedmeshes.plan_loaded_meshes` (stiffness, frequencies,
-    load, gaps, periodic errors), the pair's :class:`LoadedConfig` (``None`` for a train) and
-    the :class:`gearmj.cli.loaded_setup.LoadedCase` of the LPTV reference (``None`` for a
-    measured record, which has no PSD for it).
+    Returns ``(model, spectra, inputs, point, case)``: the description as built (the train
+    or the packaged pair's parameters, every mesh at its cycle mean), one error spectrum per
+    mesh, the keyword inputs of :func:`gearmj.sim.loadedmeshes.plan_loaded_meshes`
+    (stiffness, frequencies, load, gaps, periodic errors), the packaged pair's
+    :class:`LoadedConfig` (``None`` for a train; the pair's JSON reports its operating point
+    as given) and the :class:`gearmj.cli.loaded_setup.LoadedCase` of the LPTV reference.
+    Every input comes from that one case, for any model.
 
     Raises
     ------
@@ -64,27 +63,19 @@ def loaded_inputs(args: argparse.Namespace):
         raise InputError("--duration SECONDS is required for the stationary error model")
     if getattr(args, "periods", 1) != 1:
         raise InputError(f"--periods {args.periods}: applies to --error-model production only")
-    if args.train is None:
-        measured = error_files_requested(args)
-        params, spectrum, _, _ = packaged_inputs(args, measured=measured)
-        from gearmj.analytic.lptv.meshstiffness import parse_stiffness
-
-        point = LoadedConfig(parse_stiffness(args.mesh_stiffness or "constant", params),
-                             speed_rpm=args.speed_rpm, input_torque_nm=args.input_torque,
-                             load_torque_nm=args.load_torque, backlash_m=args.backlash)
-        case = None if measured else loaded_case(args, speed_rpm=args.speed_rpm, command="mc")
-        model, inputs = resolve_point(point, params)
-        return model, (spectrum,), {**inputs, "errors": None}, point, case
     case = loaded_case(args, speed_rpm=args.speed_rpm, command="mc")
     if case.spectra is None:
         raise InputError("give the error: --error-sd (0 for none), --psd-level or --psd-file")
-    train, op = case.choice.train, case.op
-    backlash = tuple(m.backlash_m if m.backlash_m is not None else args.backlash
-                     for m in train.meshes)
+    model, op, train = case.choice.description, case.op, case.choice.train
+    own = (None,) if train is None else tuple(m.backlash_m for m in train.meshes)
+    backlash = tuple(b if b is not None else args.backlash for b in own)
     inputs = dict(stiffness=case.stiffness, f_base_hz=op.f_base_hz, orders=op.orders,
                   force=case.force, input_dof=op.input_dof, load_torque_nm=op.load_torque_nm,
                   backlash_m=backlash, errors=case.errors)
-    return train, case.spectra, inputs, None, case
+    point = None if train is not None else LoadedConfig(
+        case.stiffness[0], speed_rpm=args.speed_rpm, input_torque_nm=args.input_torque,
+        load_torque_nm=args.load_torque, backlash_m=args.backlash)
+    return model, case.spectra, inputs, point, case
 
 
 def _step_choice(model, spectrum, integrator, inputs, *, bound: float,
@@ -169,7 +160,7 @@ def mc_loaded(args: argparse.Namespace, bar_for) -> int:
     if args.out:
         check_writable_dir(args.out)  # fail now, not after the ensemble
     plan = plan_loaded_meshes(model, spectra, config, **inputs,
-                              outputs=None if case is None else case.outputs,
+                              outputs=case.outputs,
                               control_variate=args.control_variate,
                               integrator_bias=None if chosen is None else chosen.bias,
                               point=point)
@@ -179,8 +170,7 @@ def mc_loaded(args: argparse.Namespace, bar_for) -> int:
         run = run_plans([plan], executor=executor, progress=bar_for(config))[0]
     keep_and_write(run, summarise(run), requested=config.rollouts, out_dir=args.out)
     data = run.to_json()
-    if case is not None:  # the reference after the run: a diverged run fails before it
-        data.update(_reference(data, run, case, plan))
+    data.update(_reference(data, run, case, plan))  # after the run: a diverged run fails first
     if point is None:
         data.update({"backlash_m": dict(zip(run.mesh_names, inputs["backlash_m"])),
                      "train": model.source})
@@ -249,8 +239,6 @@ def _print(data: dict, run, case) -> None:
           f"steps, {data['integrator']} dt={data['timestep_s']:g} s; mesh stiffness: {stiff}; "
           "contact-loss fraction " + ", ".join(f"{m} {v:.4g}" for m, v in loss.items())
           + f"; {run.steps_per_second:,.0f} steps/s")
-    if case is None:
-        return
     sd = {**data["sd"], **data.get("force_sd", {})}
     bias, window = data.get("integrator_bias") or {}, data.get("integrator_bias_window") or {}
     nan = float("nan")

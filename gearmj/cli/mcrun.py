@@ -127,25 +127,3 @@ def ensemble_config(args: argparse.Namespace, *, timestep_s: float,
         timestep_s=timestep_s, integrator=integrator, threads=args.threads, seed=args.seed,
         chunk_steps=args.chunk, bias_bound=args.bias_bound,
         start=Start(args.start) if args.start is not None else None)
-
-
-def packaged_inputs(args: argparse.Namespace, *, measured: bool):
-    """The packaged pair's parameters, error spectrum, integrator and compiled model of an
-    ``mc`` run (a measured time record's spectrum where ``measured``).
-
-    Raises
-    ------
-    InputError
-        For no error option, no ``--duration``, or bad parameters or spectrum.
-    """
-    from gearmj.cli.error_file import measured_spectrum
-    from gearmj.cli.options import params_from, spectrum_from
-    from gearmj.model.template import build_model
-
-    if not measured and args.error_sd is None and args.psd_level is None and args.psd_file is None:
-        raise InputError("one of --error-sd, --psd-level or --psd-file is required")
-    if args.duration is None:
-        raise InputError("--duration SECONDS is required for the stationary error model")
-    params = params_from(args)
-    spectrum = measured_spectrum(args) if measured else spectrum_from(args)
-    return params, spectrum, integrator_from(args), build_model(params)

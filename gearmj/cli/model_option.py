@@ -41,11 +41,18 @@ def add_train_option(p: argparse.ArgumentParser) -> None:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class ModelChoice:
-    """The system extracted from the MuJoCo model, its force outputs and the train, if any."""
+    """The system extracted from the MuJoCo model, its force outputs and the description it
+    was built from (the pair's parameters or the train, with the mesh stiffnesses it was
+    built with)."""
 
     system: LinearSystem
     forces: OutputMap
-    train: Train | None
+    description: GearParams | Train
+
+    @property
+    def train(self) -> Train | None:
+        """The train, or None for the packaged pair."""
+        return self.description if isinstance(self.description, Train) else None
 
 
 def source_from(args: argparse.Namespace) -> tuple[GearParams | None, Train | None]:
@@ -81,7 +88,7 @@ def model_of(params: GearParams | None, train: Train | None, *,
         if mesh_k is not None:
             params = params.replace(k_t=float(mesh_k[0]))
         system = extract_system(build_model(params))
-        return ModelChoice(system, pair_force_outputs(params, system), None)
+        return ModelChoice(system, pair_force_outputs(params, system), params)
     if mesh_k is not None:
         train = dataclasses.replace(train, meshes=tuple(
             dataclasses.replace(m, stiffness_n_m=float(k)) for m, k in zip(train.meshes, mesh_k)))
