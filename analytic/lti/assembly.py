@@ -20,12 +20,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gearmj.analytic.errors import InputError
-from gearmj.analytic.lti.outputs import OutputMap, bearing_outputs, combine, mesh_force_outputs
+from gearmj.analytic.description.params import GearParams
+from gearmj.analytic.lti.outputs import (OutputMap, bearing_outputs, combine, mesh_force_outputs,
+                                         pair_force_outputs)
 from gearmj.analytic.excitation.spectra import ErrorSpectrum, PsdReading, band_limited_white, read_psd_csv
 from gearmj.analytic.lti.system import LinearSystem
 from gearmj.analytic.description.schema import Train
 
-__all__ = ["train_system", "mesh_rows", "mesh_spectra", "train_force_outputs"]
+__all__ = ["train_system", "mesh_rows", "mesh_spectra", "train_force_outputs", "force_outputs"]
 
 
 def mesh_rows(train: Train) -> NDArray[np.float64]:
@@ -75,6 +77,15 @@ def train_force_outputs(train: Train, system: LinearSystem) -> OutputMap:
     bearings = {g.name: (f"y_{g.name}", g.bearing_stiffness_n_m, g.bearing_damping_n_s_m)
                 for g in train.gears}
     return combine(bearing_outputs(system, bearings), mesh_force_outputs(system))
+
+
+def force_outputs(description: GearParams | Train, system: LinearSystem) -> OutputMap:
+    """The bearing and mesh forces of either description: a train's
+    (:func:`train_force_outputs`) or the packaged pair's
+    (:func:`~gearmj.analytic.lti.outputs.pair_force_outputs`, Eq. 11's names)."""
+    if isinstance(description, Train):
+        return train_force_outputs(description, system)
+    return pair_force_outputs(description, system)
 
 
 def mesh_spectra(train: Train, default: ErrorSpectrum | None, *,

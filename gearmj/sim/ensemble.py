@@ -49,8 +49,8 @@ from gearmj.analytic.description.params import GearParams
 from gearmj.analytic.description.schema import Train
 from gearmj.analytic.errors import InputError
 from gearmj.analytic.excitation.spectra import ErrorSpectrum
-from gearmj.analytic.lti.assembly import train_force_outputs
-from gearmj.analytic.lti.outputs import OutputMap, pair_force_outputs
+from gearmj.analytic.lti.assembly import force_outputs
+from gearmj.analytic.lti.outputs import OutputMap
 
 from gearmj.sim.config import MonteCarloConfig, Progress, Start, window
 from gearmj.sim.guards import SimulationDiverged, amplitude_scale, check_bias
@@ -185,8 +185,7 @@ def plan_ensemble(excitation, config: MonteCarloConfig, *,
         The packaged pair's parameters (Table 1 by default) or a train's description.
     outputs : OutputMap, optional
         Outputs streamed beside the DOFs [N]; default for PSDs: every bearing and mesh force
-        (:func:`gearmj.analytic.lti.outputs.pair_force_outputs`,
-        :func:`gearmj.analytic.lti.assembly.train_force_outputs`); for a line excitation none.
+        (:func:`gearmj.analytic.lti.assembly.force_outputs`); for a line excitation none.
 
     Returns
     -------
@@ -209,15 +208,15 @@ def plan_ensemble(excitation, config: MonteCarloConfig, *,
     if not isinstance(description, (GearParams, Train)):
         raise TypeError(f"model must be the pair's GearParams or a Train, not "
                         f"{type(description).__name__}")
-    is_train = isinstance(description, Train)
-    source = description.source if is_train else "this model"
+    source = description.source if isinstance(description, Train) else "this model"
     gm, system = compiled_linear(description, config.timestep_s, config.integrator)
     meshes = _mesh_excitations(excitation, system.n_mesh, source)
     cfg, limit = resolve_start(config, gm, system, model_name=source)
     dt = cfg.timestep_s
     n_steps = int(round(cfg.duration_s / dt))
     is_psd = bool(meshes) and all(isinstance(s, ErrorSpectrum) for s in meshes)
-    check_signal_grid(cfg, meshes or (excitation,), description.mesh_names if is_train else None)
+    check_signal_grid(cfg, meshes or (excitation,),
+                      system.mesh_names if system.n_mesh > 1 else None)
     # PSDs are rescaled and their integrator bias predicted; a line excitation makes its own
     # signals and carries no PSD to predict from
     bias = check_bias(system, meshes, cfg.integrator, dt, bound=cfg.bias_bound,
@@ -230,13 +229,11 @@ def plan_ensemble(excitation, config: MonteCarloConfig, *,
     amplitude = amplitude_scale(max(meshes, key=lambda s: s.variance_m2)) if is_psd else 1.0
     simulated = tuple(s.scaled(amplitude ** -2) if amplitude != 1.0 else s for s in meshes)
     if outputs is None and is_psd:  # the forces re-sample a PSD's lines at the state times
-        outputs = (train_force_outputs(description, system) if is_train else
-                   pair_force_outputs(description, system))
-    return EnsemblePlan(simulated[0] if simulated else excitation, cfg,
-                        None if is_train else description, ForceModel.LINEAR_ERROR,
-                        system.dofs, n_steps, first_kept, block, amplitude=amplitude,
-                        integrator_bias=bias, train=description if is_train else None,
-                        mesh_spectra=simulated, outputs=outputs)
+        outputs = force_outputs(description, system)
+    return EnsemblePlan(simulated[0] if simulated else excitation, cfg, description,
+                        ForceModel.LINEAR_ERROR, system.dofs, n_steps, first_kept, block,
+                        amplitude=amplitude, integrator_bias=bias, mesh_spectra=simulated,
+                        outputs=outputs)
 
 
 def run_ensemble(excitation, config: MonteCarloConfig, *,

@@ -230,11 +230,10 @@ def plan_loaded_meshes(model: LoadedModel, spectra: Sequence[ErrorSpectrum],
                                        errors=errors)
         except InputError:  # no whole orbit of steps within reach: nothing to predict from
             bias = None
-    train = model if isinstance(model, Train) else None
-    return EnsemblePlan(spectra[0], cfg, None if train is not None else model,
+    return EnsemblePlan(spectra[0], cfg, model,
                         ForceModel.BACKLASH if gapped else ForceModel.TIME_VARYING,
                         system.dofs, n_steps, first_kept, block, setup, integrator_bias=bias,
-                        train=train, mesh_spectra=tuple(spectra), outputs=outputs)
+                        mesh_spectra=tuple(spectra), outputs=outputs)
 
 
 def predict_plan_bias(plan: EnsemblePlan, *, kept: bool = False,

@@ -87,24 +87,15 @@ def model_of(description):
     """
     from gearmj.analytic.description.params import GearParams
     from gearmj.analytic.excitation.production import pair_gears
+    from gearmj.analytic.lti.assembly import force_outputs
     from gearmj.analytic.lti.measuredresponse import gears_of
-    from gearmj.analytic.lti.outputs import combine, dof_outputs, pair_force_outputs
+    from gearmj.analytic.lti.outputs import combine, dof_outputs
+    from gearmj.model.build import system_of
 
-    if isinstance(description, GearParams):
-        from gearmj.model.extract import extract_system
-        from gearmj.model.template import build_model
-
-        system = extract_system(build_model(description))
-        forces = pair_force_outputs(description, system)
-        gears = pair_gears(description)
-    else:
-        from gearmj.analytic.lti.assembly import train_force_outputs
-        from gearmj.model.spec import build_train_model, extract_train_system
-
-        system = extract_train_system(build_train_model(description))
-        forces = train_force_outputs(description, system)
-        gears = gears_of(description)
-    return system, combine(dof_outputs(system), forces), gears
+    system = system_of(description)
+    gears = pair_gears(description) if isinstance(description, GearParams) else gears_of(
+        description)
+    return system, combine(dof_outputs(system), force_outputs(description, system)), gears
 
 
 def _mesh_of(path, system) -> int:
@@ -224,16 +215,15 @@ def _lptv_case(description, config: MeasuredConfig):
     from gearmj.analytic.lptv.meshstiffness import mesh_frequency_hz, parse_stiffness
 
     if isinstance(description, GearParams):
-        from gearmj.model.extract import extract_system
-        from gearmj.model.template import build_model
+        from gearmj.model.build import system_of
 
         stiffness = parse_stiffness(config.mesh_stiffness, description)
-        system = extract_system(build_model(description.replace(k_t=stiffness.mean_n_per_m)))
+        system = system_of(description, mesh_k=[stiffness.mean_n_per_m])
         return system, (stiffness,), mesh_frequency_hz(config.speed_rpm, description.N1), (1,)
     from gearmj.analytic.description.operating import common_period, drive_of
     from gearmj.analytic.lptv.geometrymesh import exact_contact_ratio
     from gearmj.analytic.lptv.meshstiffness import split_choice, stiffness_from_keys
-    from gearmj.model.spec import build_train_model, extract_train_system
+    from gearmj.model.build import system_of
 
     drive = drive_of(description, exact_ratio=lambda i: exact_contact_ratio(description, i))
     kind, table = split_choice(config.mesh_stiffness)
@@ -244,10 +234,7 @@ def _lptv_case(description, config: MeasuredConfig):
                              "and measured records take no load; choose constant, rectangular "
                              "or table:FILE")
     stiffness = tuple(stiffness_from_keys(k) for k in keys)
-    train = dataclasses.replace(description, meshes=tuple(
-        dataclasses.replace(m, stiffness_n_m=float(s.mean_n_per_m))
-        for m, s in zip(description.meshes, stiffness)))
-    system = extract_train_system(build_train_model(train))
+    system = system_of(description, mesh_k=[s.mean_n_per_m for s in stiffness])
     g, orders = common_period(drive.mesh_rates(description.meshes[0].gears[0]))
     return system, stiffness, float(config.speed_rpm) / 60.0 * float(g), orders
 

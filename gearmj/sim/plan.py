@@ -115,9 +115,11 @@ class EnsemblePlan:
         Error PSD (two-sided per rad/s).
     config : MonteCarloConfig
         The configuration with ``transient_s`` and ``start`` resolved.
-    params : GearParams
-        Model description; the worker compiles it (for a loaded run ``k_t`` is the cycle
-        mean and ``c_t`` the resolved mesh damping).
+    description : GearParams or Train
+        The model the worker compiles: the packaged pair's parameters or a train
+        (:func:`gearmj.sim.strategies.compiled_linear`, or
+        :func:`gearmj.sim.strategies.compiled_loaded` for a loaded plan; for a loaded run
+        every mesh stiffness is its cycle mean).
     force : ForceModel
         The force strategy.
     dofs : tuple of str
@@ -136,14 +138,9 @@ class EnsemblePlan:
         (:func:`gearmj.sim.guards.amplitude_scale`; 1 for a loaded run, which is not linear).
     integrator_bias : IntegratorBias or None
         Predicted relative bias of each DOF's mean square at this step.
-    train : gearmj.analytic.description.schema.Train or None
-        For a gear train: its description (``params`` is then ``None``); the worker
-        compiles it (:func:`gearmj.sim.strategies.compiled_train`, or
-        :func:`gearmj.sim.strategies.compiled_loaded` for a loaded plan).
     mesh_spectra : tuple of ErrorSpectrum
-        The error spectrum of every mesh (divided like ``spectrum``, which is mesh 0's) of a
-        train's plan and of every loaded plan; empty for a linear plan of the packaged pair,
-        whose one mesh takes ``spectrum``.
+        The error spectrum of every mesh (divided like ``spectrum``, which is mesh 0's);
+        empty for a line excitation, which makes its own signals.
     outputs : OutputMap or None
         Outputs (bearing and mesh forces) streamed beside the DOFs, evaluated at every kept
         state from the state and the errors at its time; ``None``: DOFs only.
@@ -151,7 +148,7 @@ class EnsemblePlan:
 
     spectrum: ErrorSpectrum
     config: MonteCarloConfig
-    params: GearParams | None
+    description: GearParams | Train
     force: ForceModel
     dofs: tuple[str, ...]
     n_steps: int
@@ -160,14 +157,18 @@ class EnsemblePlan:
     loaded: LoadedSetup | None = None
     amplitude: float = 1.0
     integrator_bias: IntegratorBias | None = None
-    train: Train | None = None
     mesh_spectra: tuple[ErrorSpectrum, ...] = ()
     outputs: OutputMap | None = None
 
     @property
-    def description(self) -> Train | GearParams:
-        """The model the worker compiles: the train, else the pair's parameters."""
-        return self.train if self.train is not None else self.params
+    def params(self) -> GearParams | None:
+        """The packaged pair's parameters, or None for a train."""
+        return self.description if isinstance(self.description, GearParams) else None
+
+    @property
+    def train(self) -> Train | None:
+        """The train, or None for the packaged pair."""
+        return self.description if isinstance(self.description, Train) else None
 
     @property
     def spectra(self) -> tuple[ErrorSpectrum, ...]:
