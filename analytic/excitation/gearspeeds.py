@@ -25,7 +25,8 @@ from gearmj.analytic.description.schema import Train
 from gearmj.analytic.errors import InputError
 from gearmj.analytic.excitation.iso1328 import reference_diameter_m
 
-__all__ = ["GearSpec", "pair_gears", "shaft_speed_ratios", "train_gear_specs", "input_body"]
+__all__ = ["GearSpec", "pair_gears", "shaft_speed_ratios", "train_gear_specs", "gear_specs",
+           "input_body"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -82,8 +83,6 @@ def pair_gears(params: GearParams) -> tuple[GearSpec, GearSpec]:
     alpha = math.radians(params.pressure_angle_deg)
     return (GearSpec("gear1", params.N1, params.module, alpha, Fraction(1), 0),
             GearSpec("gear2", params.N2, params.module, alpha, Fraction(params.N1, params.N2), 0))
-
-
 
 
 def input_body(train: Train, name: str | None = None) -> str:
@@ -175,3 +174,21 @@ def train_gear_specs(train: Train, *, input_name: str | None = None) -> tuple[Ge
                           math.radians(g.pressure_angle_deg), ratio[g.name], mesh_of[g.name],
                           g.iso_class, math.radians(g.helix_angle_deg or 0.0))
                  for g in train.gears)
+
+
+def gear_specs(description: Train | GearParams, *,
+               input_name: str | None = None) -> tuple[GearSpec, ...]:
+    """The gears of either description for :func:`~.production.production_model`: a train's
+    (:func:`train_gear_specs`, speeds relative to ``input_name``) or the packaged pair's two
+    (:func:`pair_gears`, relative to gear 1; ``input_name`` is refused there).
+
+    Raises
+    ------
+    InputError
+        As :func:`train_gear_specs`.
+    """
+    if isinstance(description, GearParams):
+        if input_name is not None:
+            raise InputError(f"input body {input_name!r}: the packaged pair's speed is gear 1's")
+        return pair_gears(description)
+    return train_gear_specs(description, input_name=input_name)

@@ -98,8 +98,9 @@ def pair_drivers(params: GearParams, mesh_names: tuple[str, ...] = ("mesh",)) ->
     return tuple(Driver(m, int(params.N1), float(params.module)) for m in mesh_names)
 
 
-def drivers_of(train: Train, mapping: ClassMapping) -> tuple[Driver, ...]:
-    """The driving gear of every mesh of ``train``, checked for ``mapping``.
+def drivers_of(description: Train | GearParams, mapping: ClassMapping) -> tuple[Driver, ...]:
+    """The driving gear of every mesh of a train, checked for ``mapping``, or the packaged
+    pair's one driver (:func:`pair_drivers`: ``N1`` and ``module`` always given).
 
     Raises
     ------
@@ -107,6 +108,9 @@ def drivers_of(train: Train, mapping: ClassMapping) -> tuple[Driver, ...]:
         For a mesh that carries its own error (a class sets every mesh's error), or
         ``fraction`` with a driver that has no teeth or module.
     """
+    if isinstance(description, GearParams):
+        return pair_drivers(description)
+    train = description
     for mesh in train.meshes:
         if mesh.has_error:
             raise InputError(f"{train.source}: [mesh.{mesh.name[5:]}] has its own error; a "

@@ -18,12 +18,11 @@ from gearmj.analytic.excitation.iso1328 import Tolerance
 from gearmj.analytic.excitation.spectra import PsdReading, read_psd_csv
 from gearmj.analytic.lti.meansquare import mean_square
 from gearmj.analytic.lti.outputs import output_mean_square
-from gearmj.analytic.quality.permesh import (drivers_of, equivalent_class, pair_drivers,
-                                             quality_table)
+from gearmj.analytic.quality.permesh import drivers_of, equivalent_class, quality_table
 from gearmj.analytic.quality.stationary import ClassMapping, Mapping, required_class
 
 from gearmj.cli.model_option import add_train_option, model_from
-from gearmj.cli.options import add_param_options, params_from
+from gearmj.cli.options import add_param_options
 from gearmj.cli.production_options import ERROR_MODELS, add_production_options
 from gearmj.cli.scheduler import add_scheduler_options, executor_from
 from gearmj.io.output import dumps, format_table
@@ -126,11 +125,8 @@ def _table(args: argparse.Namespace, mapping: ClassMapping,
         the description cannot support, or an unknown ``--dof``.
     """
     choice = model_from(args)
-    train = choice.train
-    params = params_from(args) if train is None else None
     system = choice.system
-    drivers = (pair_drivers(params, system.mesh_names) if train is None
-               else drivers_of(train, mapping))
+    drivers = drivers_of(choice.description, mapping)
     res = quality_table(system, choice.forces, drivers, mapping=mapping, band_hz=band,
                         reading=reading)
     table = res.table
@@ -171,7 +167,7 @@ def _table(args: argparse.Namespace, mapping: ClassMapping,
                                  **dict(zip(forces.names, map(float, forces.rms)))})
     if args.confirm:
         out["mc_confirmation"] = _confirm(args, table, res.error_sd_of, band, reading,
-                                          model=train if train is not None else params,
+                                          model=choice.description,
                                           forces=choice.forces)
     if args.json:
         print(dumps(out))

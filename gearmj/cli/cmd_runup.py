@@ -138,8 +138,7 @@ def _runup_production(args: argparse.Namespace) -> int:
         atomic_write_text(args.csv, _csv(result))
     if args.json:
         data = {"class": args.quality_class, **result.to_json()}
-        if choice.train is not None:
-            data["train"] = choice.train.source
+        data.update(choice.source_keys())
         print(dumps(data))
         return 0
     args.dof = dof

@@ -13,7 +13,6 @@ import argparse
 
 from gearmj.analytic.errors import InputError
 
-from gearmj.cli.options import params_from
 from gearmj.sim.integrator import DEFAULT_TIMESTEP_S
 from gearmj.model.template import Integrator
 from gearmj.io.output import check_writable_dir, dumps, format_table, write_json_into
@@ -51,7 +50,7 @@ def mc_batch(args: argparse.Namespace) -> int:
         raise InputError("--error-model production needs --class A (1-11) for the gears "
                          "without an iso_class of their own")
     model = production_from(args, gears, args.quality_class)
-    target = choice.train if choice.train is not None else params_from(args)
+    target = choice.description
     bar = ProgressBar("gearmj mc", enabled=not args.quiet)
     with executor_from(args) as executor:
         check = run_production(model, args.speed_rpm, target, rollouts=args.rollouts,
@@ -62,8 +61,7 @@ def mc_batch(args: argparse.Namespace) -> int:
                                executor=executor)
     say_interrupted(check.run, requested=args.rollouts)
     data = check.to_json()
-    if choice.train is not None:
-        data["train"] = choice.train.source
+    data.update(choice.source_keys())
     write_json_into(data, args.out, "mc_production.json")
     if args.json:
         print(dumps(data))

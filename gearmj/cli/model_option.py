@@ -14,17 +14,15 @@ from collections.abc import Sequence
 
 from gearmj.analytic.errors import InputError
 from gearmj.analytic.description.params import GearParams
-from gearmj.analytic.lti.outputs import OutputMap, pair_force_outputs
+from gearmj.analytic.lti.outputs import OutputMap
 from gearmj.analytic.excitation.spectra import ErrorSpectrum, PsdReading
 from gearmj.analytic.lti.system import LinearSystem
 from gearmj.analytic.description.schema import Train
 from gearmj.analytic.description.files import load_train
-from gearmj.analytic.lti.assembly import mesh_spectra, train_force_outputs
+from gearmj.analytic.lti.assembly import force_outputs, mesh_spectra
 
 from gearmj.cli.options import params_from, spectrum_from
-from gearmj.model.extract import extract_system
-from gearmj.model.template import build_model
-from gearmj.model.spec import build_train_model, extract_train_system
+from gearmj.model.build import system_of, with_mesh_stiffness
 
 __all__ = ["add_train_option", "ModelChoice", "model_from", "model_of", "source_from",
            "any_error_option", "spectra_from"]
@@ -53,6 +51,11 @@ class ModelChoice:
     def train(self) -> Train | None:
         """The train, or None for the packaged pair."""
         return self.description if isinstance(self.description, Train) else None
+
+    def source_keys(self) -> dict[str, str]:
+        """The JSON keys that name the description's file: ``{"train": FILE}`` for a
+        train, none for the packaged pair."""
+        return {"train": self.description.source} if isinstance(self.description, Train) else {}
 
 
 def source_from(args: argparse.Namespace) -> tuple[GearParams | None, Train | None]:
@@ -84,16 +87,11 @@ def model_of(params: GearParams | None, train: Train | None, *,
         Mesh stiffness of each mesh [N/m] in place of the description's (a time-varying
         stiffness's cycle mean).
     """
-    if train is None:
-        if mesh_k is not None:
-            params = params.replace(k_t=float(mesh_k[0]))
-        system = extract_system(build_model(params))
-        return ModelChoice(system, pair_force_outputs(params, system), params)
+    description = train if train is not None else params
     if mesh_k is not None:
-        train = dataclasses.replace(train, meshes=tuple(
-            dataclasses.replace(m, stiffness_n_m=float(k)) for m, k in zip(train.meshes, mesh_k)))
-    system = extract_train_system(build_train_model(train))
-    return ModelChoice(system, train_force_outputs(train, system), train)
+        description = with_mesh_stiffness(description, mesh_k)
+    system = system_of(description)
+    return ModelChoice(system, force_outputs(description, system), description)
 
 
 def model_from(args: argparse.Namespace) -> ModelChoice:

@@ -11,12 +11,11 @@ from __future__ import annotations
 import argparse
 
 from gearmj.analytic.errors import InputError
-from gearmj.analytic.excitation.gearspeeds import train_gear_specs
+from gearmj.analytic.excitation.gearspeeds import gear_specs
 from gearmj.analytic.excitation.production import (Component, GearSpec, ProductionAssumption,
-                                                   ProductionModel, pair_gears, production_model)
+                                                   ProductionModel, production_model)
 
 from gearmj.cli.model_option import ModelChoice, model_from
-from gearmj.cli.options import params_from
 
 __all__ = ["ERROR_MODELS", "add_production_options", "assumption_from", "production_target",
            "production_from", "refuse_stationary_options"]
@@ -58,9 +57,7 @@ def production_target(args: argparse.Namespace) -> tuple[ModelChoice, tuple[Gear
         For a bad model, or a train gear without the tooth size its tolerances need.
     """
     choice = model_from(args)
-    if choice.train is None:
-        return choice, pair_gears(params_from(args))
-    return choice, train_gear_specs(choice.train)
+    return choice, gear_specs(choice.description)
 
 
 def production_from(args: argparse.Namespace, gears: tuple[GearSpec, ...],

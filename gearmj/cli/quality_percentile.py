@@ -58,8 +58,7 @@ def quality_by_percentile(args: argparse.Namespace) -> int:
         raise InputError(f"unknown output {dof!r}; choose from {', '.join(names)}")
     if args.limit is None:   # --class: the distribution of one class
         out = _law(args, gears, system, forces, args.quality_class)
-        if choice.train is not None:
-            out["train"] = choice.train.source
+        out.update(choice.source_keys())
         if args.json:
             print(dumps(out))
             return 0
@@ -89,8 +88,7 @@ def quality_by_percentile(args: argparse.Namespace) -> int:
     law = _law(args, gears, system, forces, at)
     out["outputs_at_class"] = {"class": at, **{k: law[k] for k in (
         "gear_classes", "mean_rms", "sd_rms", "percentiles", "units")}}
-    if choice.train is not None:
-        out["train"] = choice.train.source
+    out.update(choice.source_keys())
     if args.json:
         print(dumps(out))
         return 0

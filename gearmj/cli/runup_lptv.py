@@ -11,7 +11,6 @@ from __future__ import annotations
 import argparse
 import csv
 import io
-import sys
 
 from gearmj.analytic.errors import InputError
 from gearmj.analytic.lptv.response import DEFAULT_RTOL
