@@ -276,8 +276,8 @@ def drive_of(train: Train, *,
         None, or is not given, the ratio of standard full-depth teeth
         (:func:`geometric_contact_ratio`) is used.
     """
-    bodies = {g.name: f"theta_{g.name}" for g in train.gears}
-    bodies.update({i.name: f"theta_{i.name}" for i in train.inertias})
+    bodies = {g.name: train.hinge(g.name) for g in train.gears}
+    bodies.update({i.name: train.hinge(i.name) for i in train.inertias})
     meshes = []
     for index, me in enumerate(train.meshes):
         a, b = (train.gear(g) for g in me.gears)
@@ -291,7 +291,9 @@ def drive_of(train: Train, *,
                            k_mean_n_m=me.stiffness_n_m, model=me.stiffness_model,
                            contact_ratio=me.contact_ratio, table_file=me.stiffness_table_file,
                            phase_rad=me.stiffness_phase_rad, geometric_ratio=geo,
-                           where=f"{train.source}: [mesh.{me.name[5:]}]"))
+                           where=(f"{train.source}: [mesh.{me.name[5:]}]"  # a file's mesh_I
+                                  if me.name.startswith("mesh_") else
+                                  f"{train.source}'s {me.name}")))
     return Drive.from_parts(bodies, tuple(i.name for i in train.inertias),
                             [sh.ends for sh in train.shafts], meshes)
 

@@ -32,9 +32,10 @@ from gearmj.analytic.description.entries import (GEAR_EXTRA, GEOMETRY_MESH_KEYS,
                                                  NUMERIC_KEYS, RELIEF_SHAPES, SECTIONS,
                                                  STIFFNESS_MODELS, base_radius, check_mesh_error,
                                                  check_mesh_stiffness, check_table, label)
+from gearmj.analytic.description.params import GearParams
 from gearmj.analytic.errors import InputError
 
-__all__ = ["Inertia", "Gear", "Shaft", "Mesh", "Train", "parse_train", "SECTIONS",
+__all__ = ["Inertia", "Gear", "Shaft", "Mesh", "Train", "parse_train", "as_train", "SECTIONS",
            "NUMERIC_KEYS", "STIFFNESS_MODELS", "RELIEF_SHAPES", "GEOMETRY_MESH_KEYS"]
 
 
@@ -194,6 +195,11 @@ class Train:
         Label used in messages (the file name).
     gears, inertias, shafts, meshes : tuple
         The elements, in file order.
+    labels : tuple of (str, str)
+        Names shown in place of generated ones (``(generated, shown)``: a DOF ``y_<gear>``
+        or ``theta_<body>``, a force ``F_bearing_<gear>``, a gear's name in production
+        results).  A file gives none; the packaged pair's view
+        (:meth:`~gearmj.analytic.description.params.GearParams.as_train`) shows Eq. 11's.
     """
 
     source: str
@@ -201,14 +207,30 @@ class Train:
     inertias: tuple[Inertia, ...]
     shafts: tuple[Shaft, ...]
     meshes: tuple[Mesh, ...]
+    labels: tuple[tuple[str, str], ...] = ()
+
+    def label(self, name: str) -> str:
+        """The name shown for the generated ``name`` (itself unless :attr:`labels` says)."""
+        for generated, shown in self.labels:
+            if generated == name:
+                return shown
+        return name
+
+    def slide(self, gear: str) -> str:
+        """The DOF of ``gear``'s bearing (``y_<gear>``)."""
+        return self.label(f"y_{gear}")
+
+    def hinge(self, body: str) -> str:
+        """The rotation DOF of a gear or inertia (``theta_<body>``)."""
+        return self.label(f"theta_{body}")
 
     @property
     def dofs(self) -> tuple[str, ...]:
         """DOF names in the model's order: every ``y_<gear>``, every ``theta_<gear>``, then
         every ``theta_<inertia>`` (file order; Eq. 11's order for the paper's pair)."""
-        return (tuple(f"y_{g.name}" for g in self.gears)
-                + tuple(f"theta_{g.name}" for g in self.gears)
-                + tuple(f"theta_{i.name}" for i in self.inertias))
+        return (tuple(self.slide(g.name) for g in self.gears)
+                + tuple(self.hinge(g.name) for g in self.gears)
+                + tuple(self.hinge(i.name) for i in self.inertias))
 
     @property
     def mesh_names(self) -> tuple[str, ...]:
@@ -218,6 +240,40 @@ class Train:
     def gear(self, name: str) -> Gear:
         """The gear called ``name``."""
         return next(g for g in self.gears if g.name == name)
+
+
+#: the packaged pair's names (Eq. 11's DOFs, its forces and gears) for the generated ones
+_EQ11_LABELS = (("y_g1", "y1"), ("y_g2", "y2"), ("theta_g1", "theta_1"), ("theta_g2", "theta_2"),
+                ("theta_motor", "theta_m"), ("theta_load", "theta_b"),
+                ("F_bearing_g1", "F_bearing_1"), ("F_bearing_g2", "F_bearing_2"),
+                ("g1", "gear1"), ("g2", "gear2"))
+
+
+def as_train(description: Train | GearParams) -> Train:
+    """The train a description is: itself, or the packaged pair's one-mesh train.
+
+    The pair is ``examples/paper_pair.toml``'s train with the parameters' values: motor -
+    shaft - g1 = mesh = g2 - shaft - load, the radii ``R_b1``, ``R_b2`` as base radii, the
+    teeth, module, pressure angle and face width of both gears, its one mesh called ``mesh``,
+    and Eq. 11's names (:data:`_EQ11_LABELS`).  Its contact ratio is left to the tooth
+    sizes (standard full-depth teeth), and it carries no per-mesh error, stiffness model or
+    backlash: the command line's options apply.  (Its compiled model stays the packaged
+    MJCF, :mod:`gearmj.model.build`.)
+    """
+    if isinstance(description, Train):
+        return description
+    p = description
+    teeth = dict(module_m=p.module, pressure_angle_deg=p.pressure_angle_deg,
+                 face_width_m=p.face_width)
+    return Train(
+        source="the packaged pair",
+        gears=(Gear("g1", p.m1, p.I1, p.R_b1, p.k_y1, p.c_y1, teeth=p.N1, **teeth),
+               Gear("g2", p.m2, p.I2, p.R_b2, p.k_y2, p.c_y2, teeth=p.N2, **teeth)),
+        inertias=(Inertia("motor", p.I_m), Inertia("load", p.I_b)),
+        shafts=(Shaft("shaft_0", ("motor", "g1"), p.k_p, p.c_p),
+                Shaft("shaft_1", ("g2", "load"), p.k_g, p.c_g)),
+        meshes=(Mesh("mesh", ("g1", "g2"), p.k_t, p.c_t),),
+        labels=_EQ11_LABELS)
 
 
 def _check_topology(src: str, train: Train) -> None:

@@ -21,7 +21,7 @@ import math
 from fractions import Fraction
 
 from gearmj.analytic.description.params import GearParams
-from gearmj.analytic.description.schema import Train
+from gearmj.analytic.description.schema import Train, as_train
 from gearmj.analytic.errors import InputError
 from gearmj.analytic.excitation.iso1328 import reference_diameter_m
 
@@ -79,10 +79,9 @@ class GearSpec:
 
 
 def pair_gears(params: GearParams) -> tuple[GearSpec, GearSpec]:
-    """The driving and driven gear of the pair (driven speed ``N1 / N2`` of the driving)."""
-    alpha = math.radians(params.pressure_angle_deg)
-    return (GearSpec("gear1", params.N1, params.module, alpha, Fraction(1), 0),
-            GearSpec("gear2", params.N2, params.module, alpha, Fraction(params.N1, params.N2), 0))
+    """The driving and driven gear of the pair (driven speed ``N1 / N2`` of the driving):
+    :func:`train_gear_specs` of its one-mesh train."""
+    return train_gear_specs(as_train(params))
 
 
 def input_body(train: Train, name: str | None = None) -> str:
@@ -170,7 +169,7 @@ def train_gear_specs(train: Train, *, input_name: str | None = None) -> tuple[Ge
                              "(give module_m and pressure_angle_deg, beside base_radius_m if "
                              "the radius is given)")
     ratio = shaft_speed_ratios(train, input_name=input_name)
-    return tuple(GearSpec(g.name, int(g.teeth), float(g.module_m),
+    return tuple(GearSpec(train.label(g.name), int(g.teeth), float(g.module_m),
                           math.radians(g.pressure_angle_deg), ratio[g.name], mesh_of[g.name],
                           g.iso_class, math.radians(g.helix_angle_deg or 0.0))
                  for g in train.gears)
@@ -178,17 +177,6 @@ def train_gear_specs(train: Train, *, input_name: str | None = None) -> tuple[Ge
 
 def gear_specs(description: Train | GearParams, *,
                input_name: str | None = None) -> tuple[GearSpec, ...]:
-    """The gears of either description for :func:`~.production.production_model`: a train's
-    (:func:`train_gear_specs`, speeds relative to ``input_name``) or the packaged pair's two
-    (:func:`pair_gears`, relative to gear 1; ``input_name`` is refused there).
-
-    Raises
-    ------
-    InputError
-        As :func:`train_gear_specs`.
-    """
-    if isinstance(description, GearParams):
-        if input_name is not None:
-            raise InputError(f"input body {input_name!r}: the packaged pair's speed is gear 1's")
-        return pair_gears(description)
-    return train_gear_specs(description, input_name=input_name)
+    """:func:`train_gear_specs` of either description (the packaged pair's is its one-mesh
+    train, :func:`~gearmj.analytic.description.schema.as_train`: ``gear1`` and ``gear2``)."""
+    return train_gear_specs(as_train(description), input_name=input_name)

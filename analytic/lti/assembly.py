@@ -16,16 +16,17 @@ that every one-mesh tool accepts it.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from numpy.typing import NDArray
 
 from gearmj.analytic.errors import InputError
 from gearmj.analytic.description.params import GearParams
-from gearmj.analytic.lti.outputs import (OutputMap, bearing_outputs, combine, mesh_force_outputs,
-                                         pair_force_outputs)
+from gearmj.analytic.lti.outputs import OutputMap, bearing_outputs, combine, mesh_force_outputs
 from gearmj.analytic.excitation.spectra import ErrorSpectrum, PsdReading, band_limited_white, read_psd_csv
 from gearmj.analytic.lti.system import LinearSystem
-from gearmj.analytic.description.schema import Train
+from gearmj.analytic.description.schema import Train, as_train
 
 __all__ = ["train_system", "mesh_rows", "mesh_spectra", "train_force_outputs", "force_outputs"]
 
@@ -36,10 +37,10 @@ def mesh_rows(train: Train) -> NDArray[np.float64]:
     J = np.zeros((len(train.meshes), len(index)))
     for row, mesh in zip(J, train.meshes):
         a, b = (train.gear(g) for g in mesh.gears)
-        row[index[f"y_{a.name}"]] += 1.0
-        row[index[f"y_{b.name}"]] -= 1.0
-        row[index[f"theta_{a.name}"]] += a.base_radius_m
-        row[index[f"theta_{b.name}"]] -= b.base_radius_m
+        row[index[train.slide(a.name)]] += 1.0
+        row[index[train.slide(b.name)]] -= 1.0
+        row[index[train.hinge(a.name)]] += a.base_radius_m
+        row[index[train.hinge(b.name)]] -= b.base_radius_m
     return J
 
 
@@ -50,18 +51,18 @@ def train_system(train: Train) -> LinearSystem:
     n = len(dofs)
     M, C, K = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))
     for g in train.gears:
-        y, th = index[f"y_{g.name}"], index[f"theta_{g.name}"]
+        y, th = index[train.slide(g.name)], index[train.hinge(g.name)]
         M[y, y] += g.mass_kg
         M[th, th] += g.inertia_kg_m2
         K[y, y] += g.bearing_stiffness_n_m
         C[y, y] += g.bearing_damping_n_s_m
     for i in train.inertias:
-        th = index[f"theta_{i.name}"]
+        th = index[train.hinge(i.name)]
         M[th, th] += i.inertia_kg_m2
     for sh in train.shafts:
         s = np.zeros(n)
-        s[index[f"theta_{sh.ends[0]}"]] += 1.0
-        s[index[f"theta_{sh.ends[1]}"]] -= 1.0
+        s[index[train.hinge(sh.ends[0])]] += 1.0
+        s[index[train.hinge(sh.ends[1])]] -= 1.0
         K += sh.stiffness_nm_rad * np.outer(s, s)
         C += sh.damping_nms_rad * np.outer(s, s)
     J = mesh_rows(train)
@@ -73,19 +74,19 @@ def train_system(train: Train) -> LinearSystem:
 
 
 def train_force_outputs(train: Train, system: LinearSystem) -> OutputMap:
-    """``F_bearing_<gear>`` of every gear and ``F_mesh_<i>`` of every mesh of ``train``."""
-    bearings = {g.name: (f"y_{g.name}", g.bearing_stiffness_n_m, g.bearing_damping_n_s_m)
+    """``F_bearing_<gear>`` of every gear and ``F_<mesh>`` of every mesh of ``train`` (the
+    train's labels shown in place of the generated names)."""
+    bearings = {g.name: (train.slide(g.name), g.bearing_stiffness_n_m, g.bearing_damping_n_s_m)
                 for g in train.gears}
-    return combine(bearing_outputs(system, bearings), mesh_force_outputs(system))
+    out = combine(bearing_outputs(system, bearings), mesh_force_outputs(system))
+    return dataclasses.replace(out, names=tuple(train.label(n) for n in out.names))
 
 
 def force_outputs(description: GearParams | Train, system: LinearSystem) -> OutputMap:
-    """The bearing and mesh forces of either description: a train's
-    (:func:`train_force_outputs`) or the packaged pair's
-    (:func:`~gearmj.analytic.lti.outputs.pair_force_outputs`, Eq. 11's names)."""
-    if isinstance(description, Train):
-        return train_force_outputs(description, system)
-    return pair_force_outputs(description, system)
+    """:func:`train_force_outputs` of either description (the packaged pair's is its one-mesh
+    train, :func:`~gearmj.analytic.description.schema.as_train`: ``F_bearing_1``,
+    ``F_bearing_2``, ``F_mesh``)."""
+    return train_force_outputs(as_train(description), system)
 
 
 def mesh_spectra(train: Train, default: ErrorSpectrum | None, *,

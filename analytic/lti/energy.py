@@ -67,12 +67,12 @@ def train_elements(train: Train) -> tuple[Element, ...]:
     out = []
     for g in train.gears:
         s = np.zeros(n)
-        s[index[f"y_{g.name}"]] = 1.0
+        s[index[train.slide(g.name)]] = 1.0
         out.append(Element(f"bearing_{g.name}", ElementKind.BEARING, g.bearing_stiffness_n_m, s))
     for sh in train.shafts:
         s = np.zeros(n)
-        s[index[f"theta_{sh.ends[0]}"]] += 1.0
-        s[index[f"theta_{sh.ends[1]}"]] -= 1.0
+        s[index[train.hinge(sh.ends[0])]] += 1.0
+        s[index[train.hinge(sh.ends[1])]] -= 1.0
         out.append(Element(sh.name, ElementKind.SHAFT, sh.stiffness_nm_rad, s))
     for mesh, row in zip(train.meshes, mesh_rows(train)):
         out.append(Element(mesh.name, ElementKind.MESH, mesh.stiffness_n_m, row))

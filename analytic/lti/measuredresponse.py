@@ -104,7 +104,8 @@ def gears_of(train: Train) -> tuple[GearSpec, ...]:
         if len(meshes) != 1 or g.name not in ratio:
             continue
         alpha = math.radians(g.pressure_angle_deg) if g.pressure_angle_deg is not None else math.nan
-        out.append(GearSpec(g.name, int(g.teeth), g.module_m if g.module_m is not None else math.nan,
+        out.append(GearSpec(train.label(g.name), int(g.teeth),
+                            g.module_m if g.module_m is not None else math.nan,
                             alpha, ratio[g.name], meshes[0]))
     return tuple(out)
 

@@ -151,9 +151,9 @@ def train_stack(train: Train, columns: Mapping[str, NDArray] | None = None, *,
     dofs = train.dofs
     index = {d: i for i, d in enumerate(dofs)}
     n, ng, nm = len(dofs), len(g), len(me)
-    iy = np.array([index[f"y_{x.name}"] for x in g], int)
-    ith = np.array([index[f"theta_{x.name}"] for x in g], int)
-    ii = np.array([index[f"theta_{x.name}"] for x in ine], int)
+    iy = np.array([index[train.slide(x.name)] for x in g], int)
+    ith = np.array([index[train.hinge(x.name)] for x in g], int)
+    ii = np.array([index[train.hinge(x.name)] for x in ine], int)
     M, C, K = (np.zeros((size, n, n)) for _ in range(3))
     M[:, iy, iy] += col["gear_mass"]
     M[:, ith, ith] += col["gear_inertia"]
@@ -162,8 +162,8 @@ def train_stack(train: Train, columns: Mapping[str, NDArray] | None = None, *,
     C[:, iy, iy] += col["bearing_c"]
     S = np.zeros((len(sh), n))
     for row, x in zip(S, sh):
-        row[index[f"theta_{x.ends[0]}"]] += 1.0
-        row[index[f"theta_{x.ends[1]}"]] -= 1.0
+        row[index[train.hinge(x.ends[0])]] += 1.0
+        row[index[train.hinge(x.ends[1])]] -= 1.0
     K += np.einsum("bs,si,sj->bij", col["shaft_k"], S, S)
     C += np.einsum("bs,si,sj->bij", col["shaft_c"], S, S)
     gpos = {x.name: j for j, x in enumerate(g)}
@@ -187,7 +187,8 @@ def train_stack(train: Train, columns: Mapping[str, NDArray] | None = None, *,
     Dv[:, ng:] = c[:, :, None] * J
     De[:, ng + np.arange(nm), np.arange(nm)] = k
     Ded[:, ng + np.arange(nm), np.arange(nm)] = c
-    forces = tuple(f"F_bearing_{x.name}" for x in g) + tuple(f"F_{x.name}" for x in me)
+    forces = (tuple(train.label(f"F_bearing_{x.name}") for x in g)
+              + tuple(f"F_{x.name}" for x in me))
     return TrainStack(dofs, M, C, K, J, k, c, Dx, Dv, De, Ded, forces)
 
 

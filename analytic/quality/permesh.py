@@ -39,7 +39,7 @@ from gearmj.analytic.description.params import GearParams
 from gearmj.analytic.quality.stationary import ClassMapping, Mapping, QualityResult, QualityRow
 from gearmj.analytic.excitation.spectra import ErrorSpectrum, PsdReading, band_limited_white
 from gearmj.analytic.lti.system import LinearSystem
-from gearmj.analytic.description.schema import Train
+from gearmj.analytic.description.schema import Train, as_train
 
 __all__ = ["Driver", "MeshQualityResult", "quality_table", "drivers_of", "pair_drivers",
            "mesh_class_sd_m", "equivalent_class"]
@@ -108,9 +108,7 @@ def drivers_of(description: Train | GearParams, mapping: ClassMapping) -> tuple[
         For a mesh that carries its own error (a class sets every mesh's error), or
         ``fraction`` with a driver that has no teeth or module.
     """
-    if isinstance(description, GearParams):
-        return pair_drivers(description)
-    train = description
+    train = as_train(description)
     for mesh in train.meshes:
         if mesh.has_error:
             raise InputError(f"{train.source}: [mesh.{mesh.name[5:]}] has its own error; a "

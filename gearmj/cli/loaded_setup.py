@@ -4,7 +4,8 @@
 stiffness model of its own) build their case here, the same way for the packaged pair and a
 ``--train`` description: the pair is the one-mesh train of ``examples/paper_pair.toml``.
 
-1. The description (the pair's parameters or the train) gives the :class:`Drive`: bodies,
+1. The description's train (the pair's is its one-mesh train,
+   :func:`gearmj.analytic.description.schema.as_train`) gives the :class:`Drive`: bodies,
    speeds from the teeth, each mesh's own stiffness keys.
 2. The command line fills in every mesh without keys of its own (``--mesh-stiffness``,
    ``--contact-ratio``, ``--stiffness-phase``); each mesh's stiffness comes from the one
@@ -28,12 +29,12 @@ import sys
 
 import numpy as np
 
-from gearmj.analytic.description.operating import (Drive, MeshKeys, OperatingPoint, drive_of,
+from gearmj.analytic.description.operating import (MeshKeys, OperatingPoint, drive_of,
                                                     operating_point)
+from gearmj.analytic.description.schema import as_train
 from gearmj.analytic.errors import InputError
 from gearmj.analytic.excitation.spectra import ErrorSpectrum
-from gearmj.analytic.lptv.meshstiffness import (MeshStiffness, contact_ratio, split_choice,
-                                                stiffness_from_keys)
+from gearmj.analytic.lptv.meshstiffness import MeshStiffness, split_choice, stiffness_from_keys
 from gearmj.analytic.lptv.geometrymesh import (exact_contact_ratio, geometry_builder,
                                                static_mesh_forces)
 from gearmj.analytic.lptv.model import MeshError, torque_load
@@ -42,7 +43,7 @@ from gearmj.analytic.lti.outputs import OutputMap
 from gearmj.cli.model_option import (ModelChoice, any_error_option, model_of, source_from,
                                      spectra_from)
 
-__all__ = ["LoadedCase", "loaded_case", "pair_drive", "any_own_stiffness"]
+__all__ = ["LoadedCase", "loaded_case", "any_own_stiffness"]
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -145,15 +146,6 @@ class LoadedCase:
                   "linear reference holds", file=sys.stderr)
 
 
-def pair_drive(params) -> Drive:
-    """The packaged pair as a one-mesh train: motor - g1 = g2 - load (Eq. 11's DOF names)."""
-    bodies = {"motor": "theta_m", "g1": "theta_1", "g2": "theta_2", "load": "theta_b"}
-    mesh = dict(name="mesh", gears=("g1", "g2"), teeth=(params.N1, params.N2),
-                radii=(params.R_b1, params.R_b2), k_mean_n_m=params.k_t,
-                geometric_ratio=contact_ratio(params), where="the pair's mesh")
-    return Drive.from_parts(bodies, ("motor", "load"), [("motor", "g1"), ("g2", "load")], [mesh])
-
-
 def any_own_stiffness(args: argparse.Namespace) -> bool:
     """Whether a ``--train`` mesh names a time-varying stiffness model of its own."""
     if getattr(args, "train", None) is None:
@@ -196,8 +188,8 @@ def loaded_case(args: argparse.Namespace, *, speed_rpm: float, command: str) -> 
         a train without a short common period, or a speed that is not > 0.
     """
     params, train = source_from(args)
-    drive = pair_drive(params) if train is None else drive_of(
-        train, exact_ratio=lambda i: exact_contact_ratio(train, i))
+    view = as_train(train if train is not None else params)
+    drive = drive_of(view, exact_ratio=lambda i: exact_contact_ratio(view, i))
     kind, table = split_choice(args.mesh_stiffness)
     keys = drive.mesh_keys(model=kind, contact_ratio=getattr(args, "contact_ratio", None),
                            table_file=table, phase_rad=getattr(args, "stiffness_phase", None))
@@ -226,7 +218,7 @@ def loaded_case(args: argparse.Namespace, *, speed_rpm: float, command: str) -> 
     stiffness = tuple(stiffness_from_keys(k, geometry=geometry) for k in keys)
     choice = model_of(params, train, mesh_k=[s.mean_n_per_m for s in stiffness])
     force = torque_load(choice.system, torques)
-    has_own = train is not None and any(m.has_error for m in train.meshes)
+    has_own = any(m.has_error for m in view.meshes)
     if any_error_option(args) or has_own:
         spectra = spectra_from(args, choice)
     else:

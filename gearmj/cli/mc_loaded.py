@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from gearmj.analytic.description.schema import as_train
 from gearmj.analytic.errors import InputError
 from gearmj.analytic.lptv.response import lptv_response
 
@@ -67,8 +68,8 @@ def loaded_inputs(args: argparse.Namespace):
     if case.spectra is None:
         raise InputError("give the error: --error-sd (0 for none), --psd-level or --psd-file")
     model, op, train = case.choice.description, case.op, case.choice.train
-    own = (None,) if train is None else tuple(m.backlash_m for m in train.meshes)
-    backlash = tuple(b if b is not None else args.backlash for b in own)
+    backlash = tuple(m.backlash_m if m.backlash_m is not None else args.backlash
+                     for m in as_train(model).meshes)
     inputs = dict(stiffness=case.stiffness, f_base_hz=op.f_base_hz, orders=op.orders,
                   force=case.force, input_dof=op.input_dof, load_torque_nm=op.load_torque_nm,
                   backlash_m=backlash, errors=case.errors)

@@ -85,16 +85,14 @@ def model_of(description):
     ``outputs`` are the DOFs and then the bearing and mesh forces; ``gears`` the gears that
     can carry an angle record.
     """
-    from gearmj.analytic.description.params import GearParams
-    from gearmj.analytic.excitation.production import pair_gears
+    from gearmj.analytic.description.schema import as_train
     from gearmj.analytic.lti.assembly import force_outputs
     from gearmj.analytic.lti.measuredresponse import gears_of
     from gearmj.analytic.lti.outputs import combine, dof_outputs
     from gearmj.model.build import system_of
 
     system = system_of(description)
-    gears = pair_gears(description) if isinstance(description, GearParams) else gears_of(
-        description)
+    gears = gears_of(as_train(description))
     return system, combine(dof_outputs(system), force_outputs(description, system)), gears
 
 
