@@ -190,10 +190,9 @@ def _varying(description, config: MeasuredConfig) -> bool:
     InputError
         For time records on a train whose meshes carry a time-varying model of their own.
     """
-    from gearmj.analytic.description.params import GearParams
+    from gearmj.analytic.description.schema import as_train
 
-    own = not isinstance(description, GearParams) and any(
-        m.stiffness_model not in (None, "constant") for m in description.meshes)
+    own = any(m.stiffness_model not in (None, "constant") for m in as_train(description).meshes)
     if own and config.kind is not ErrorKind.ANGLE:
         raise InputError("a mesh of the train has a time-varying stiffness model: it takes "
                          "angle records (lines at the shaft orders); a time record's Welch PSD "
@@ -204,26 +203,21 @@ def _varying(description, config: MeasuredConfig) -> bool:
 def _lptv_case(description, config: MeasuredConfig):
     """``(system, stiffness, f_base_hz, orders)`` of the time-varying mesh at the driving speed.
 
-    The pair takes ``--mesh-stiffness`` on its one mesh; a train fills every mesh without a
-    stiffness model of its own (:meth:`~gearmj.analytic.description.operating.Drive.mesh_keys`)
-    and its meshes share the common period of their rates per revolution of the driving gear
-    (the first mesh's driver, speed ratio 1 of the records).
+    Any model's train (the pair's is its one-mesh train,
+    :func:`~gearmj.analytic.description.schema.as_train`) fills every mesh without a
+    stiffness model of its own with ``--mesh-stiffness``
+    (:meth:`~gearmj.analytic.description.operating.Drive.mesh_keys`), and its meshes share
+    the common period of their rates per revolution of the driving gear (the first mesh's
+    driver, speed ratio 1 of the records).
     """
-    from gearmj.analytic.description.params import GearParams
-    from gearmj.analytic.lptv.meshstiffness import mesh_frequency_hz, parse_stiffness
-
-    if isinstance(description, GearParams):
-        from gearmj.model.build import system_of
-
-        stiffness = parse_stiffness(config.mesh_stiffness, description)
-        system = system_of(description, mesh_k=[stiffness.mean_n_per_m])
-        return system, (stiffness,), mesh_frequency_hz(config.speed_rpm, description.N1), (1,)
     from gearmj.analytic.description.operating import common_period, drive_of
+    from gearmj.analytic.description.schema import as_train
     from gearmj.analytic.lptv.geometrymesh import exact_contact_ratio
     from gearmj.analytic.lptv.meshstiffness import split_choice, stiffness_from_keys
     from gearmj.model.build import system_of
 
-    drive = drive_of(description, exact_ratio=lambda i: exact_contact_ratio(description, i))
+    train = as_train(description)
+    drive = drive_of(train, exact_ratio=lambda i: exact_contact_ratio(train, i))
     kind, table = split_choice(config.mesh_stiffness)
     keys = drive.mesh_keys(model=kind, contact_ratio=None, table_file=table, phase_rad=None)
     for k in keys:
@@ -233,7 +227,7 @@ def _lptv_case(description, config: MeasuredConfig):
                              "or table:FILE")
     stiffness = tuple(stiffness_from_keys(k) for k in keys)
     system = system_of(description, mesh_k=[s.mean_n_per_m for s in stiffness])
-    g, orders = common_period(drive.mesh_rates(description.meshes[0].gears[0]))
+    g, orders = common_period(drive.mesh_rates(train.meshes[0].gears[0]))
     return system, stiffness, float(config.speed_rpm) / 60.0 * float(g), orders
 
 
