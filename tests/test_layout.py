@@ -6,7 +6,9 @@
 * no module named after one model or one combination (``train*``, ``*_train``,
   ``*_production``); no source file longer than ~400 lines;
 * every subpackage's ``__init__`` has a docstring that says what it owns and may import;
-* the phrase "pair only" appears nowhere in the code.
+* the phrase "pair only" appears nowhere in the code;
+* the pair and a train are told apart (``isinstance`` with ``GearParams`` or ``Train``) only
+  in the few functions of :data:`DESCRIPTION_DISPATCH`, each for a reason it names.
 
 Every rule holds.  The ``KNOWN_*`` sets below, the exceptions a rule tolerates, are all
 empty: a new breach fails its test.
@@ -155,3 +157,44 @@ def test_no_pair_only_phrase():
     hits = {str(p.relative_to(ROOT)) for p in MODULES.values()
             if "pair only" in p.read_text().lower()}
     assert hits == KNOWN_PAIR_ONLY, hits
+
+
+#: the functions that tell the packaged pair from a train, and why each must.  Everything
+#: else takes either description through them (the pair's structure is its one-mesh train,
+#: ``schema.as_train``); a new one fails here, a mended one must leave the list.
+DESCRIPTION_DISPATCH: dict[tuple[str, str], str] = {
+    ("gearmj.analytic.description.schema", "as_train"): "the pair's one-mesh train view",
+    ("gearmj.model.build", "compile_description"): "the pair's MJCF is hand-written",
+    ("gearmj.model.build", "with_mesh_stiffness"): "the pair's k_t is a parameter",
+    ("gearmj.sim.strategies", "compiled_linear"): "the compiled model's per-process cache",
+    ("gearmj.sim.strategies", "compiled_loaded"): "the MJCF's own stiffness actuator",
+    ("gearmj.sim.plan", "params"): "a view of the plan's one description",
+    ("gearmj.sim.plan", "train"): "a view of the plan's one description",
+    ("gearmj.sim.ensemble", "plan_ensemble"): "the type check of its model argument",
+    ("gearmj.sim.batchcheck", "plan_production"): "a compiled pair model as the target",
+    ("gearmj.sim.batchcheck", "production_check"): "a compiled pair model as the target",
+    ("gearmj.cli.model_option", "train"): "a view of the command's one description",
+    ("gearmj.cli.model_option", "source_keys"): "only a file has a name to report",
+}
+
+
+def _description_dispatch() -> set[tuple[str, str]]:
+    out: set[tuple[str, str]] = set()
+    for name, path in MODULES.items():
+        tree = ast.parse(path.read_text())
+        for top in ast.walk(tree):
+            if not isinstance(top, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                continue
+            for node in ast.walk(top):
+                if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
+                        and node.func.id == "isinstance" and len(node.args) == 2
+                        and {n.id for n in ast.walk(node.args[1]) if isinstance(n, ast.Name)}
+                        & {"GearParams", "Train"}):
+                    out.add((name, top.name))
+    return out
+
+
+def test_the_pair_and_a_train_are_told_apart_in_few_places():
+    found = _description_dispatch()
+    assert found == set(DESCRIPTION_DISPATCH), (sorted(found - set(DESCRIPTION_DISPATCH)),
+                                                sorted(set(DESCRIPTION_DISPATCH) - found))
