@@ -60,20 +60,19 @@ from __future__ import annotations
 
 import numpy as np
 
+from gearmj.analytic.description.operating import drive_of, operating_point
 from gearmj.analytic.description.params import GearParams
+from gearmj.analytic.description.schema import as_train
 from gearmj.analytic.excitation.spectra import ErrorSpectrum
-from gearmj.analytic.lptv.meshstiffness import mesh_frequency_hz
 from gearmj.analytic.lti.outputs import OutputMap
 
-from gearmj.model.template import GearModel, Integrator
+from gearmj.model.template import GearModel
 from gearmj.sim.config import LoadedConfig, MonteCarloConfig, Progress, mesh_damping_for_ratio
-from gearmj.sim.integrator import DEFAULT_TIMESTEP_S
 from gearmj.sim.loadedmeshes import plan_loaded_meshes, static_equilibrium
 from gearmj.sim.periodicbias import LoadedBias
 from gearmj.sim.plan import EnsemblePlan
 from gearmj.sim.runner import Executor, run_plans
 from gearmj.sim.runs import LoadedRun
-from gearmj.sim.strategies import compiled_model
 
 __all__ = ["LoadedConfig", "LoadedRun", "run_loaded", "plan_loaded", "resolve_point",
            "static_equilibrium"]
@@ -85,10 +84,12 @@ def resolve_point(loaded_config: LoadedConfig, params: GearParams | None = None
 
     ``k_t`` of ``params`` (Table 1 by default) becomes the stiffness's cycle mean, and
     ``c_t`` the damping of ``mesh_damping_ratio`` when that is set.  The inputs of
-    :func:`gearmj.sim.loadedmeshes.plan_loaded_meshes` for the pair's one mesh: its stiffness,
-    its mesh frequency ``rpm / 60 N1`` (order 1), the static load ``M1`` on ``theta_m`` and
+    :func:`gearmj.sim.loadedmeshes.plan_loaded_meshes` come from the operating point of the
+    pair's one-mesh train (:func:`~gearmj.analytic.description.schema.as_train`,
+    :func:`~gearmj.analytic.description.operating.operating_point`), as for any train: the
+    mesh frequency ``rpm / 60 N1`` (order 1), the static load ``M1`` on ``theta_m`` and
     ``-M2`` on ``theta_b`` (``M2`` balanced through ``R_b2 / R_b1`` unless given), the input
-    DOF ``theta_m`` and the gap.
+    DOF ``theta_m``, the stiffness and the gap.
     """
     lc = loaded_config
     p0 = params if params is not None else GearParams()
@@ -96,12 +97,14 @@ def resolve_point(loaded_config: LoadedConfig, params: GearParams | None = None
     c_t = (p0.c_t if lc.mesh_damping_ratio is None
            else mesh_damping_for_ratio(p0, k_mean, lc.mesh_damping_ratio))
     p = p0.replace(k_t=k_mean, c_t=c_t)
-    dofs = compiled_model(p, DEFAULT_TIMESTEP_S, Integrator.RK4, False)[1].dofs
-    M2 = lc.load_torque(p)
-    F = np.zeros(len(dofs))
-    F[dofs.index("theta_m")], F[dofs.index("theta_b")] = lc.input_torque_nm, -M2
-    return p, dict(stiffness=(lc.stiffness,), f_base_hz=mesh_frequency_hz(lc.speed_rpm, p.N1),
-                   orders=(1,), force=F, input_dof="theta_m", load_torque_nm=M2,
+    train = as_train(p)
+    op = operating_point(drive_of(train), speed_rpm=lc.speed_rpm,
+                         input_torque_nm=lc.input_torque_nm, load_torque_nm=lc.load_torque_nm)
+    F = np.zeros(len(train.dofs))
+    F[train.dofs.index(op.input_dof)] = op.input_torque_nm
+    F[train.dofs.index(op.load_dof)] = -op.load_torque_nm
+    return p, dict(stiffness=(lc.stiffness,), f_base_hz=op.f_base_hz, orders=op.orders, force=F,
+                   input_dof=op.input_dof, load_torque_nm=op.load_torque_nm,
                    backlash_m=(lc.backlash_m,))
 
 
