@@ -15,16 +15,14 @@ import numpy as np
 
 from gearmj.analytic.lptv.floquet import ParametricInstability
 from gearmj.analytic.lptv.response import lptv_response
-from gearmj.analytic.lptv.model import pair_load
 from gearmj.analytic.lptv.meshstiffness import MeshStiffness, mesh_frequency_hz
 from gearmj.analytic.lti.modes import modes
 from gearmj.analytic.description.params import GearParams
 from gearmj.analytic.excitation.spectra import ErrorSpectrum, band_limited_white
 from gearmj.analytic.lti.system import LinearSystem
 from gearmj.sim.runner import Executor, run_plans
-from gearmj.model.extract import extract_system
-from gearmj.sim.loaded import LoadedConfig, plan_loaded
-from gearmj.model.template import build_model
+from gearmj.model.build import system_of
+from gearmj.sim.loaded import LoadedConfig, plan_loaded, resolve_point
 from gearmj.sim.ensemble import MonteCarloConfig
 from gearmj.sim.stats import t_interval
 
@@ -102,12 +100,11 @@ class LoadedPair:
 
     @classmethod
     def of(cls, p: GearParams, stiffness: MeshStiffness, input_torque_nm: float) -> "LoadedPair":
-        """Build it as ``gearmj analytic --mesh-stiffness`` does (balanced load torque)."""
-        q = p.replace(k_t=stiffness.mean_n_per_m)
-        system = extract_system(build_model(q))
+        """Build it as ``gearmj analytic --mesh-stiffness`` does (balanced load torque): the
+        static load of the loaded plan's operating point (:func:`resolve_point`)."""
         lc = LoadedConfig(stiffness, speed_rpm=1.0, input_torque_nm=input_torque_nm)
-        return cls(system, stiffness, pair_load(system, input_torque_nm, lc.load_torque(q)),
-                   int(p.N1))
+        q, inputs = resolve_point(lc, p)
+        return cls(system_of(q), stiffness, inputs["force"], int(p.N1))
 
     def at(self, speed_rpm: float, spectrum: ErrorSpectrum) -> LptvPoint:
         """The LPTV answer at ``speed_rpm`` [rpm] for the error PSD ``spectrum``."""
