@@ -43,7 +43,7 @@ def train():
 
 @pytest.fixture(scope="module")
 def system(train):
-    return model_of(None, train).system
+    return model_of(train).system
 
 
 def _load(system, drive):
@@ -146,7 +146,7 @@ def _orbit(model, rtol):
 def test_periodic_response_with_the_te_matches_a_time_domain_integration(train, system):
     gm = geometry_mesh(train, 0, torque_nm=TORQUE_NM, positions=32)
     k = gm.stiffness.mean_n_per_m
-    sysk = model_of(None, dataclasses.replace(train, meshes=tuple(
+    sysk = model_of(dataclasses.replace(train, meshes=tuple(
         dataclasses.replace(m, stiffness_n_m=k) for m in train.meshes))).system
     force = _load(sysk, drive_of(train))
     err = gm.mesh_error()
@@ -243,7 +243,7 @@ def test_at_a_crawl_the_mesh_deflection_is_the_loaded_te(train):
 
     gm = geometry_mesh(train, 0, torque_nm=TORQUE_NM, positions=32)
     k = gm.stiffness.mean_n_per_m
-    sysk = model_of(None, dataclasses.replace(train, meshes=tuple(
+    sysk = model_of(dataclasses.replace(train, meshes=tuple(
         dataclasses.replace(m, stiffness_n_m=k) for m in train.meshes))).system
     force = _load(sysk, drive_of(train))
     W = static_mesh_forces(sysk, force)[0]

@@ -31,6 +31,7 @@ import numpy as np
 
 from gearmj.analytic.description.operating import (MeshKeys, OperatingPoint, drive_of,
                                                     operating_point)
+from gearmj.analytic.description.params import GearParams
 from gearmj.analytic.description.schema import as_train
 from gearmj.analytic.errors import InputError
 from gearmj.analytic.excitation.spectra import ErrorSpectrum
@@ -150,8 +151,8 @@ def any_own_stiffness(args: argparse.Namespace) -> bool:
     """Whether a ``--train`` mesh names a time-varying stiffness model of its own."""
     if getattr(args, "train", None) is None:
         return False
-    _, train = source_from(args)
-    return any(m.stiffness_model not in (None, "constant") for m in train.meshes)
+    return any(m.stiffness_model not in (None, "constant")
+               for m in as_train(source_from(args)).meshes)
 
 
 def _refuse_unused(args: argparse.Namespace, keys: tuple[MeshKeys, ...]) -> None:
@@ -187,8 +188,8 @@ def loaded_case(args: argparse.Namespace, *, speed_rpm: float, command: str) -> 
         For any bad or unused option, a mesh without a contact ratio, missing tooth numbers,
         a train without a short common period, or a speed that is not > 0.
     """
-    params, train = source_from(args)
-    view = as_train(train if train is not None else params)
+    description = source_from(args)
+    view = as_train(description)
     drive = drive_of(view, exact_ratio=lambda i: exact_contact_ratio(view, i))
     kind, table = split_choice(args.mesh_stiffness)
     keys = drive.mesh_keys(model=kind, contact_ratio=getattr(args, "contact_ratio", None),
@@ -206,17 +207,17 @@ def loaded_case(args: argparse.Namespace, *, speed_rpm: float, command: str) -> 
     torques = {op.input_dof: op.input_torque_nm, op.load_dof: -op.load_torque_nm}
     geometry, built = None, {}
     if any(k.model == "geometry" for k in keys):
-        if train is None:
+        if isinstance(description, GearParams):
             raise InputError("--mesh-stiffness geometry: the packaged pair has no tooth "
                              "geometry; give a --train description with the gears' geometry "
                              "keys (e.g. examples/paper_gears.toml)")
         # the static mesh forces, hence the torques of the geometry model, from the
         # description's stiffnesses (statics fixes them; see geometrymesh)
-        first = model_of(params, train)
-        geometry, built = geometry_builder(train, first.system,
+        first = model_of(description)
+        geometry, built = geometry_builder(description, first.system,
                                            torque_load(first.system, torques))
     stiffness = tuple(stiffness_from_keys(k, geometry=geometry) for k in keys)
-    choice = model_of(params, train, mesh_k=[s.mean_n_per_m for s in stiffness])
+    choice = model_of(description, mesh_k=[s.mean_n_per_m for s in stiffness])
     force = torque_load(choice.system, torques)
     has_own = any(m.has_error for m in view.meshes)
     if any_error_option(args) or has_own:

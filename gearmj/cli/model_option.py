@@ -17,7 +17,7 @@ from gearmj.analytic.description.params import GearParams
 from gearmj.analytic.lti.outputs import OutputMap
 from gearmj.analytic.excitation.spectra import ErrorSpectrum, PsdReading
 from gearmj.analytic.lti.system import LinearSystem
-from gearmj.analytic.description.schema import Train
+from gearmj.analytic.description.schema import Train, as_train
 from gearmj.analytic.description.files import load_train
 from gearmj.analytic.lti.assembly import force_outputs, mesh_spectra
 
@@ -58,9 +58,9 @@ class ModelChoice:
         return {"train": self.description.source} if isinstance(self.description, Train) else {}
 
 
-def source_from(args: argparse.Namespace) -> tuple[GearParams | None, Train | None]:
-    """The description chosen by ``--train`` / ``--params`` / ``--set``, not yet built:
-    ``(params, None)`` for the pair, ``(None, train)`` for a train.
+def source_from(args: argparse.Namespace) -> GearParams | Train:
+    """The description chosen by ``--train`` / ``--params`` / ``--set``, not yet built: the
+    packaged pair's parameters or the train.
 
     Raises
     ------
@@ -68,26 +68,25 @@ def source_from(args: argparse.Namespace) -> tuple[GearParams | None, Train | No
         For bad parameters or a bad description, or ``--params`` together with ``--train``.
     """
     if getattr(args, "train", None) is None:
-        return params_from(args), None
+        return params_from(args)
     if getattr(args, "params_file", None) is not None:
         raise InputError("--params sets the paper's pair; with --train use "
                          "--set SECTION.WHICH.KEY=VALUE")
-    return None, load_train(args.train, assignments=args.assignments)
+    return load_train(args.train, assignments=args.assignments)
 
 
-def model_of(params: GearParams | None, train: Train | None, *,
+def model_of(description: GearParams | Train, *,
              mesh_k: Sequence[float] | None = None) -> ModelChoice:
     """Build and extract the model of a description (see :func:`source_from`).
 
     Parameters
     ----------
-    params, train
-        One of the two.
+    description : GearParams or Train
+        The packaged pair's parameters or a train.
     mesh_k : sequence of float, optional
         Mesh stiffness of each mesh [N/m] in place of the description's (a time-varying
         stiffness's cycle mean).
     """
-    description = train if train is not None else params
     if mesh_k is not None:
         description = with_mesh_stiffness(description, mesh_k)
     system = system_of(description)
@@ -104,14 +103,14 @@ def model_from(args: argparse.Namespace) -> ModelChoice:
         a mesh on the ``geometry`` stiffness model: its cycle mean depends on the torque,
         which a constant-mesh command does not have (the LPTV method takes it).
     """
-    params, train = source_from(args)
-    for m in () if train is None else train.meshes:
+    description = source_from(args)
+    for m in as_train(description).meshes:
         if m.stiffness_model == "geometry":
-            raise InputError(f"{train.source}: [mesh.{m.name[5:]}] stiffness_model = "
+            raise InputError(f"{description.source}: [mesh.{m.name[5:]}] stiffness_model = "
                              "'geometry': its k_eff depends on the torque, which this "
                              "constant-mesh command has no option for; run gearmj analytic or "
                              "runup --train with --input-torque, or set another model")
-    return model_of(params, train)
+    return model_of(description)
 
 
 def any_error_option(args: argparse.Namespace) -> bool:
