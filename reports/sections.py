@@ -14,9 +14,9 @@ import numpy as np
 from gearmj.analytic.lti.frf import frequency_response
 from gearmj.analytic.lti.meansquare import mean_square, response_psd
 from gearmj.analytic.lti.modes import modes
-from gearmj.analytic.lti.outputs import pair_force_outputs
+from gearmj.analytic.lti.assembly import force_outputs
 from gearmj.analytic.description.params import FIELD_UNITS, GearParams
-from gearmj.analytic.quality.permesh import pair_drivers, quality_table
+from gearmj.analytic.quality.permesh import drivers_of, quality_table
 from gearmj.analytic.quality.stationary import ClassMapping, required_class
 from gearmj.analytic.excitation.spectra import PsdReading, band_limited_white
 from gearmj.analytic.lti.sweep import Spacing, sweep, sweep_values
@@ -320,7 +320,7 @@ def quality(p: GearParams, *, limit_m: float = 1.0e-6) -> dict:
     """Vibration against ISO 1328 class (iso-step mapping) and a worked design question."""
     system = extract_system(build_model(p))
     mapping = ClassMapping()
-    table = quality_table(system, pair_force_outputs(p, system), pair_drivers(p),
+    table = quality_table(system, force_outputs(p, system), drivers_of(p, mapping),
                           mapping=mapping, band_hz=BAND).table
     ans = required_class(table, dof="y1", limit=limit_m)
     return {"assumption": mapping.describe(), "band_hz": list(BAND),
