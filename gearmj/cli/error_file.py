@@ -17,13 +17,14 @@ from gearmj.analytic.excitation.measuredtime import read_time_record, welch_esti
 from gearmj.analytic.lptv.measuredlines import LptvAngleResponse
 from gearmj.analytic.lptv.response import DEFAULT_RTOL
 
+from gearmj.cli.model_option import source_from
 from gearmj.cli.options import params_from
 from gearmj.io.output import dumps, format_table
 from gearmj.sim.measured import MeasuredConfig, measured_prediction, measured_runup
 
-__all__ = ["add_error_file_options", "error_files_requested", "description_from",
-           "config_from", "analytic_measured", "measured_spectrum", "measured_facts",
-           "mc_measured", "runup_measured"]
+__all__ = ["add_error_file_options", "error_files_requested", "config_from",
+           "analytic_measured", "measured_spectrum", "measured_facts", "mc_measured",
+           "runup_measured"]
 
 _SPECTRUM_OPTIONS = ("error_sd", "psd_level", "psd_file", "band", "psd_reading")
 
@@ -87,18 +88,6 @@ def config_from(args: argparse.Namespace, *, speed_rpm: float | None = None) -> 
                           rtol=getattr(args, "rtol", None) or DEFAULT_RTOL)
 
 
-def description_from(args: argparse.Namespace):
-    """The pair's parameters or, with ``--train``, the train description."""
-    if getattr(args, "train", None) is None:
-        return params_from(args)
-    if getattr(args, "params_file", None) is not None:
-        raise InputError("--params sets the paper's pair; with --train use "
-                         "--set SECTION.WHICH.KEY=VALUE")
-    from gearmj.analytic.description.files import load_train
-
-    return load_train(args.train, assignments=args.assignments)
-
-
 def _refuse_loaded(args: argparse.Namespace, what: str) -> None:
     loaded = [f for f, v in (("--load-torque", getattr(args, "load_torque", None)),
                              ("--backlash", getattr(args, "backlash", None))) if v is not None]
@@ -113,7 +102,7 @@ def analytic_measured(args: argparse.Namespace) -> int:
     """``gearmj analytic --error-file ...``: the table or JSON of every output."""
     _refuse_loaded(args, "gearmj analytic")
     cfg = config_from(args)
-    result = measured_prediction(description_from(args), args.error_file, cfg)
+    result = measured_prediction(source_from(args), args.error_file, cfg)
     data = result.to_json()
     if cfg.kind is ErrorKind.TIME:
         if args.json:
@@ -264,7 +253,7 @@ def runup_measured(args: argparse.Namespace, conflicting: list[str]) -> int:
                          "angle records (lines at the shaft orders move with the speed)")
     cfg = config_from(args, speed_rpm=float(args.speed_rpm[0]))
     speeds = speed_grid(args.speed_rpm[0], args.speed_rpm[1], args.num)
-    results = measured_runup(description_from(args), args.error_file, cfg, speeds)
+    results = measured_runup(source_from(args), args.error_file, cfg, speeds)
     names = getattr(results[0], "names", None) or results[0].dofs
     if args.dof is None:  # the run-up's default output: the first
         args.dof = names[0]
