@@ -99,8 +99,9 @@ def pair_drivers(params: GearParams, mesh_names: tuple[str, ...] = ("mesh",)) ->
 
 
 def drivers_of(description: Train | GearParams, mapping: ClassMapping) -> tuple[Driver, ...]:
-    """The driving gear of every mesh of a train, checked for ``mapping``, or the packaged
-    pair's one driver (:func:`pair_drivers`: ``N1`` and ``module`` always given).
+    """The driving gear of every mesh of a train, checked for ``mapping`` (the packaged
+    pair's is its one-mesh train, :func:`~gearmj.analytic.description.schema.as_train`:
+    gear 1, ``N1`` teeth of ``module``).
 
     Raises
     ------
