@@ -15,8 +15,10 @@ one polynomial in ``s`` per form instead of one factor per weight and node.  Wit
 2 lam_j s_max <= rho = 1/2`` the terms after the ``P``-th sum to at most ``sum_j nu_j x_j
 rho^P / ((P + 1) (1 - rho))``; ``P`` is the least that makes this (half of it is the error
 of ``log L``) below 1e-16, so the series is exact to round-off, like the products it
-replaces (powers ``x_j^p`` below 1e-40 for every form are left out of ``M_p``: at most
-``4e-40 W`` in all).  :func:`log_laplace` uses it where the weights come in the sorted runs that
+replaces.  Each weight's powers stop where ``x_j^p`` falls below ``tau = 1e-17 / W`` for
+every form: the terms so left out of weight ``j`` sum to at most ``nu_j tau / ((p_j + 1)
+(1 - rho)) <= nu_j tau``, so at most ``W tau = 1e-17`` in ``log L`` in all (a weight of 1e-3
+needs 7 powers, one of 0.2 needs 27, instead of the ``P`` ~ 50 of the largest).  :func:`log_laplace` uses it where the weights come in the sorted runs that
 :mod:`.population` produces and enough of them are small; otherwise it multiplies every
 factor (:func:`log_laplace_direct`).
 """
@@ -31,7 +33,7 @@ __all__ = ["log_laplace", "log_laplace_direct"]
 _RHO = 0.5            # weights with 2 lam |s| <= _RHO on every node go into the series
 _SERIES_TOL = 1e-16   # bound on the series' truncation error in log L
 _MIN_SERIES = 24      # fewer small weights than this: multiply them directly
-_POWER_FLOOR = 1e-40  # powers x_j^p below this (for every form) are left out of M_p
+_POWER_TOL = 1e-17    # bound on the powers left out of M_p, in log L (all weights together)
 
 
 def log_laplace_direct(lam: NDArray, nu: NDArray, s: NDArray) -> NDArray:
@@ -103,10 +105,12 @@ def _series(runs: list[tuple[float, NDArray]], s: NDArray, s_max: NDArray) -> ND
     while bound * rho ** P / (P + 1) > 2.0 * _SERIES_TOL and P < 400:
         P += 1
     M = np.zeros((s.shape[0], P))       # M[:, p - 1] = sum nu x^p
+    floor = _POWER_TOL / sum(x.shape[1] for _, x in scaled)
     for nu, x in scaled:
-        # the largest useful power of each column: x^p >= _POWER_FLOOR for some form
+        # the largest useful power of each column: x^p >= floor for some form (the columns'
+        # maxima descend with the runs, so the useful columns of each power lead)
         with np.errstate(divide="ignore"):
-            top = np.log(_POWER_FLOOR) / np.log(np.minimum(x.max(axis=0), _RHO))
+            top = np.log(floor) / np.log(np.minimum(x.max(axis=0), _RHO))
         useful = np.where(x.max(axis=0) > 0, np.floor(top), 0)
         pw = x.copy()
         for p in range(1, P + 1):
