@@ -89,8 +89,10 @@ class _Contour:
     def __init__(self, lam: NDArray, nu: NDArray, design: NDArray) -> None:
         self.r = 2.0 * _N / (5.0 * design)
         self.s = self.r[..., None] * _SHAPE
-        self.logl = _log_laplace(lam, nu, self.s.astype(complex))
-        self.logl0 = _log_laplace(lam, nu, self.r[..., None].astype(complex))[..., 0].real
+        # the contour's nodes and its real point r in one evaluation of log L
+        logl = _log_laplace(lam, nu, np.concatenate([self.s, self.r[..., None]], axis=-1)
+                            .astype(complex))
+        self.logl, self.logl0 = logl[..., :-1], logl[..., -1].real
 
     def invert(self, x: NDArray, *, density: bool) -> NDArray:
         """CDF (``density=False``) or density of the normalised form at ``x``."""
