@@ -41,6 +41,47 @@ def _log_phi(lam: NDArray, nu: NDArray, u: NDArray) -> NDArray:
     return out
 
 
+#: the term counts tried for each form, in segments (most forms stop in the first two)
+_TERM_GRID = (np.arange(16, 128, 8), np.arange(128, 513, 32), 2 ** np.arange(10, 21))
+
+
+def _terms(lam: NDArray, nu: NDArray, du: NDArray, sd: NDArray) -> NDArray:
+    """The least count of :data:`_TERM_GRID` at which each form's two truncation bounds of
+    :class:`GilPelaez` are met, shape (C,).
+
+    The bounds need only ``|phi|`` at the last term, ``U = (K - 1/2) du``: ``log |phi(U)| =
+    -1/4 sum nu log(1 + 4 lam^2 U^2)``, real, so the count is chosen before any term is
+    computed.
+
+    Raises
+    ------
+    InputError
+        When a form would need more than 2^20 terms (a form too wide for this rule).
+    """
+    out = np.zeros(lam.shape[0], int)
+    todo = np.arange(lam.shape[0])
+    for grid in _TERM_GRID:
+        k = grid - 0.5
+        met = np.empty((todo.size, grid.size), bool)
+        rows = max(1, _BLOCK // (grid.size * lam.shape[1]))
+        for i in range(0, todo.size, rows):
+            sel = todo[i:i + rows]
+            a = 4.0 * lam[sel, None, :] ** 2 * (k[None, :, None] * du[sel, None, None]) ** 2
+            m = 0.5 * (a / (1.0 + a)) @ nu                               # (A, G)
+            amp = np.exp(-0.25 * np.log1p(a) @ nu)                       # |phi(U)|
+            with np.errstate(divide="ignore"):
+                bound_pdf = np.where(m > 1.0, du[sel, None] * amp * k / (np.pi * (m - 1.0)),
+                                     np.inf)
+            met[i:i + rows] = (amp / (np.pi * m) < _GP_TOL) & (bound_pdf * sd[sel, None] < _GP_TOL)
+        found = met.any(axis=1)
+        out[todo[found]] = grid[np.argmax(met[found], axis=1)]
+        todo = todo[~found]
+        if todo.size == 0:
+            return out
+    raise InputError("generalised chi-square: the form is too wide for the "
+                     f"Gil-Pelaez rule ({_GP_MAX_TERMS} terms)")
+
+
 class GilPelaez:
     """CDF and density of ``Q = sum lam chi2(nu)`` by the Gil-Pelaez integral on the real line.
 
@@ -53,8 +94,9 @@ class GilPelaez:
       ``x_max`` and a Chernoff point with ``P(Q > L) <= 2e-12``.
     * truncation: ``|phi|`` falls at least like ``u^-m`` beyond ``U``, ``m = sum (nu / 2) 4
       lam^2 U^2 / (1 + 4 lam^2 U^2)``, so the terms left out sum to less than ``|phi(U)| /
-      (pi m)`` (CDF) and ``du |phi(U)| (U / du) / (pi (m - 1))`` (density); the sum runs, form
-      by form, until the first is below ``2e-12`` and the second below ``2e-12 / sd``.
+      (pi m)`` (CDF) and ``du |phi(U)| (U / du) / (pi (m - 1))`` (density); each form takes the
+      least count of a fixed grid (16, 24, ... 120, then steps of 32 to 512, then powers
+      of 2) at which the first is below ``2e-12`` and the second below ``2e-12 / sd``.
 
     Total: the CDF is within 4e-12 of the exact one, plus the round-off of the sum (a few
     1e-16 times the number of terms).  The number of terms grows as the law widens: a few
@@ -84,31 +126,13 @@ class GilPelaez:
         #: the alias period [unit of lam]: the rule is valid for 0 <= x <= span
         self.span = np.maximum(np.asarray(x_max, float), _chernoff_point(lam, nu, _GP_TOL))
         self.du = 2.0 * np.pi / self.span
-        k0, step, parts = 0, 64, []
-        active = np.arange(lam.shape[0])     # forms whose truncation bound is not yet met
-        while True:
-            k = np.arange(k0, k0 + step) + 0.5
-            u = k[None, :] * self.du[active, None]                   # (A, n)
-            logphi = np.full((lam.shape[0], step), -np.inf + 0j)     # met forms: terms of 0
-            logphi[active] = _log_phi(lam[active], nu, u)
-            parts.append(logphi)
-            a = 4.0 * lam[active] ** 2 * u[:, -1:] ** 2
-            m = 0.5 * (a / (1.0 + a)) @ nu
-            amp = np.exp(logphi[active, -1].real)
-            bound_cdf = amp / (np.pi * m)
-            with np.errstate(divide="ignore"):
-                bound_pdf = np.where(m > 1.0, self.du[active] * amp * k[-1] / (np.pi * (m - 1.0)),
-                                     np.inf)
-            active = active[(bound_cdf >= _GP_TOL) | (bound_pdf * self.sd[active] >= _GP_TOL)]
-            if active.size == 0:
-                break
-            k0 += step
-            if k0 >= _GP_MAX_TERMS:
-                raise InputError("generalised chi-square: the form is too wide for the "
-                                 f"Gil-Pelaez rule ({_GP_MAX_TERMS} terms)")
-            step = min(2 * step, 1 << 12)
-        self.k = np.arange(k0 + step) + 0.5
-        self.phi = np.exp(np.concatenate(parts, axis=1))            # (C, K)
+        terms = _terms(lam, nu, self.du, self.sd)
+        self.k = np.arange(int(terms.max())) + 0.5
+        logphi = np.full((lam.shape[0], self.k.size), -np.inf + 0j)   # beyond a form's terms: 0
+        for n in np.unique(terms):          # the forms that need n terms, together
+            rows = np.flatnonzero(terms == n)
+            logphi[rows, :n] = _log_phi(lam[rows], nu, self.k[None, :n] * self.du[rows, None])
+        self.phi = np.exp(logphi)                                       # (C, K)
 
     def _sum(self, x: ArrayLike, weights: NDArray) -> NDArray:
         """``sum_k weights_k exp(-i u_k x)`` at ``x`` of shape (C,) or (C, P)."""
