@@ -42,25 +42,39 @@ def log_laplace_direct(lam: NDArray, nu: NDArray, s: NDArray) -> NDArray:
     Only ``exp`` of the result is ever used, so its imaginary part may be off by multiples of
     ``2 pi``.  When ``nu`` is a run of 2s followed by a run of 1s (the layout
     :mod:`.population` produces), the factors ``(1 + 2 lam s)^(nu / 2)`` are multiplied in
-    groups of eight before one logarithm: on the nodes used every factor has a modulus
-    between about 1e-3 and 1e28, so a group can neither overflow nor underflow.  Where a
-    factor exceeds 1e37 (a contour for a point deep in the left tail) each factor gets its
-    own logarithm, so ``L`` underflows to 0 instead of overflowing.
+    groups of eight (a pairwise tree, each run padded with factors of 1) before one
+    logarithm: on the nodes used every factor has a modulus between about 1e-3 and 1e28, so
+    a group can neither overflow nor underflow.  At real nodes ``s >= 0`` every factor is
+    real and at least 1, so the 1-dof run needs no square root: half the logarithm of its
+    groups.  Where a factor exceeds 1e37 (a contour for a point deep in the left tail) each
+    factor gets its own logarithm, so ``L`` underflows to 0 instead of overflowing.
     """
-    z = 1.0 + 2.0 * lam[..., None, :] * s[..., :, None]
     k = int(np.count_nonzero(nu == 2))
     # far into the left tail (a contour designed for a tiny x) a factor can exceed 1e37,
     # and a product of eight could overflow: take one logarithm per factor there
     # (tested on the bound 1 + 2 max(lam) max|s| >= max|z|, which costs no pass over z)
-    huge = z.size > 0 and 1.0 + 2.0 * float(np.max(lam)) * float(np.max(np.abs(s))) > 1e37
+    huge = lam.size > 0 and s.size > 0 and (
+        1.0 + 2.0 * float(np.max(lam)) * float(np.max(np.abs(s))) > 1e37)
     if huge or not (np.all(nu[:k] == 2) and np.all(nu[k:] == 1)):
+        z = 1.0 + 2.0 * lam[..., None, :] * s[..., :, None]
         return -0.5 * np.einsum("...nw,w->...n", np.log(z), nu)
-    out = 0.0
-    for part in (z[..., :k], np.sqrt(z[..., k:])):
-        if part.shape[-1]:
-            groups = np.multiply.reduceat(part, np.arange(0, part.shape[-1], 8), axis=-1)
-            out = out - np.sum(np.log(groups), axis=-1)
-    return np.broadcast_to(out, z.shape[:-1]) if np.ndim(out) == 0 else out
+    real = not np.iscomplexobj(s) and (s.size == 0 or float(np.min(s)) >= 0.0)
+    out = np.zeros(np.broadcast_shapes(lam.shape[:-1], s.shape[:-1]) + s.shape[-1:],
+                   float if real else complex)
+    for part, half in ((lam[..., :k], False), (lam[..., k:], True)):
+        if part.shape[-1] == 0:
+            continue
+        pad = -part.shape[-1] % 8
+        if pad:
+            part = np.concatenate([part, np.zeros(part.shape[:-1] + (pad,))], axis=-1)
+        z = 1.0 + 2.0 * part[..., None, :] * s[..., :, None]
+        if half and not real:
+            z = np.sqrt(z)
+        for _ in range(3):                  # products of 2, 4, 8 neighbours
+            z = z[..., 0::2] * z[..., 1::2]
+        logs = np.sum(np.log(z), axis=-1)
+        out -= 0.5 * logs if half and real else logs
+    return out
 
 
 def log_laplace(lam: NDArray, nu: NDArray, s: NDArray) -> NDArray:
