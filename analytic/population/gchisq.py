@@ -260,12 +260,13 @@ def mean_sqrt(lam: ArrayLike, nu: ArrayLike, *, h: float = 0.75, span: float = 3
     lam_n, nu, _, mu = _normalise(lam, nu, 1.0)
     y = np.arange(-span, span + h / 2, h)
     t = np.exp(y)
-    n_use = _nodes_below_underflow(lam_n, nu, t)
     one_minus = np.ones(lam_n.shape[:-1] + t.shape)      # 1 - L(t) on every node
     # the left nodes, where every 2 lam t <= _SMALL_T_RHO, by the power series of log L
     top = float(np.max(lam_n)) if lam_n.size else 0.0
-    n_small = min(n_use, int(np.searchsorted(t, _SMALL_T_RHO / (2.0 * top), side="right"))
-                  if top > 0 else n_use)
+    n_small = (int(np.searchsorted(t, _SMALL_T_RHO / (2.0 * top), side="right")) if top > 0
+               else t.size)
+    # beyond n_use, L(t) < exp(-40) for every form: 1 - L is 1 there in double precision
+    n_use = max(n_small, _nodes_below_underflow(lam_n, nu, t, n_small))
     one_minus[..., :n_small] = -np.expm1(_log_laplace_small(lam_n, nu, t[:n_small]))
     # the direct products on the rest
     logl = log_laplace_direct(lam_n, nu, np.broadcast_to(t[n_small:n_use],
@@ -291,24 +292,33 @@ def _log_laplace_small(lam: NDArray, nu: NDArray, t: NDArray) -> NDArray:
     as a product of factors ``1 + x`` rounded to ``1 + eps`` would not.
     """
     p = np.arange(1, _SMALL_T_TERMS + 1)
-    M = (lam[..., None] ** p) .swapaxes(-1, -2) @ nu                      # (..., P)
+    M = np.empty(lam.shape[:-1] + p.shape)                                # (..., P)
+    power = lam
+    for i in range(p.size):
+        M[..., i] = power @ nu
+        power = power * lam
     coef = M * ((-1.0) ** (p + 1) / p)
     x = (2.0 * t)[:, None] ** p[None, :]                                   # (n, P)
     return -0.5 * coef @ x.T
 
 
-def _nodes_below_underflow(lam: NDArray, nu: NDArray, t: NDArray) -> int:
-    """How many of the ascending nodes ``t`` have ``L(t) >= exp(-40)`` for some form.
+def _nodes_below_underflow(lam: NDArray, nu: NDArray, t: NDArray, start: int = 0) -> int:
+    """How many of the ascending nodes ``t`` have ``L(t) >= exp(-40)`` for some form (the
+    nodes before ``start`` are not looked at: at least ``start`` is returned, and 1 when no
+    node is looked at or needed).
 
     Beyond them ``1 - L(t)`` is 1 in double precision (``expm1(-40)`` rounds to -1, as does
     ``1 - exp(-40)`` to 1), so :func:`mean_sqrt` needs no product there.  ``-log L(t) = 1/2
     sum nu log(1 + 2 lam t)`` is a sum of non-negative terms, increasing in ``t``; the terms
     of each form's 16 largest weights alone bound it from below.
     """
+    t = t[start:]
+    if t.size == 0:
+        return max(start, 1)
     top = min(nu.size, 16)
     idx = np.argpartition(-lam, top - 1, axis=-1)[..., :top]
     big = np.take_along_axis(lam, idx, axis=-1)
     bound = 0.5 * np.sum(nu[idx][..., None, :] * np.log1p(2.0 * big[..., None, :] * t[:, None]),
                          axis=-1)                                          # (..., n)
     need = np.any(bound.reshape(-1, t.size) <= 40.0, axis=0)
-    return int(np.flatnonzero(need)[-1]) + 1 if need.any() else 1
+    return start + int(np.flatnonzero(need)[-1]) + 1 if need.any() else max(start, 1)
