@@ -33,6 +33,8 @@ __all__ = ["log_laplace", "log_laplace_direct"]
 _RHO = 0.5            # weights with 2 lam |s| <= _RHO on every node go into the series
 _SERIES_TOL = 1e-16   # bound on the series' truncation error in log L
 _MIN_SERIES = 24      # fewer small weights than this: multiply them directly
+_MAX_GROUPS = 512     # complex nodes: at most this many groups of eight in one product
+_LN2 = float(np.log(2.0))
 _POWER_TOL = 1e-17    # bound on the powers left out of M_p, in log L (all weights together)
 
 
@@ -42,11 +44,12 @@ def log_laplace_direct(lam: NDArray, nu: NDArray, s: NDArray) -> NDArray:
     Only ``exp`` of the result is ever used, so its imaginary part may be off by multiples of
     ``2 pi``.  When ``nu`` is a run of 2s followed by a run of 1s (the layout
     :mod:`.population` produces), the factors ``(1 + 2 lam s)^(nu / 2)`` are multiplied in
-    groups of eight (a pairwise tree, each run padded with factors of 1) before one
-    logarithm: on the nodes used every factor has a modulus between about 1e-3 and 1e28, so
-    a group can neither overflow nor underflow.  At real nodes ``s >= 0`` every factor is
-    real and at least 1, so the 1-dof run needs no square root: half the logarithm of its
-    groups.  Where a factor exceeds 1e37 (a contour for a point deep in the left tail) each
+    groups of eight (a pairwise tree, each run padded with factors of 1): on the nodes used
+    every factor has a modulus between about 1e-3 and 1e28, so a group can neither overflow
+    nor underflow.  At complex nodes the groups are scaled by powers of 2 (exactly) to
+    moduli in [0.35, 1) and multiplied together, so each node takes one complex logarithm
+    (and the scales' exponents); at real nodes ``s >= 0`` every factor is real and at least
+    1, so the 1-dof run needs no square root: half the logarithm of its groups.  Where a factor exceeds 1e37 (a contour for a point deep in the left tail) each
     factor gets its own logarithm, so ``L`` underflows to 0 instead of overflowing.
     """
     k = int(np.count_nonzero(nu == 2))
@@ -59,8 +62,9 @@ def log_laplace_direct(lam: NDArray, nu: NDArray, s: NDArray) -> NDArray:
         z = 1.0 + 2.0 * lam[..., None, :] * s[..., :, None]
         return -0.5 * np.einsum("...nw,w->...n", np.log(z), nu)
     real = not np.iscomplexobj(s) and (s.size == 0 or float(np.min(s)) >= 0.0)
-    out = np.zeros(np.broadcast_shapes(lam.shape[:-1], s.shape[:-1]) + s.shape[-1:],
-                   float if real else complex)
+    shape = np.broadcast_shapes(lam.shape[:-1], s.shape[:-1]) + s.shape[-1:]
+    out = np.zeros(shape, float if real else complex)
+    groups = []
     for part, half in ((lam[..., :k], False), (lam[..., k:], True)):
         if part.shape[-1] == 0:
             continue
@@ -72,8 +76,19 @@ def log_laplace_direct(lam: NDArray, nu: NDArray, s: NDArray) -> NDArray:
             z = np.sqrt(z)
         for _ in range(3):                  # products of 2, 4, 8 neighbours
             z = z[..., 0::2] * z[..., 1::2]
-        logs = np.sum(np.log(z), axis=-1)
-        out -= 0.5 * logs if half and real else logs
+        if real:
+            logs = np.sum(np.log(z), axis=-1)
+            out -= 0.5 * logs if half else logs
+        else:
+            groups.append(z)
+    if groups:
+        z = np.concatenate(groups, axis=-1) if len(groups) > 1 else groups[0]
+        if z.shape[-1] > _MAX_GROUPS:
+            return out - np.sum(np.log(z), axis=-1)
+        # one complex logarithm per node: each group scaled by a power of 2 (exact) to a
+        # modulus in [0.35, 1), their product, and the scales' exponents added back
+        e = np.frexp(np.abs(z.real) + np.abs(z.imag))[1]
+        out -= np.log(np.prod(z * np.ldexp(1.0, -e), axis=-1)) + _LN2 * np.sum(e, axis=-1)
     return out
 
 
