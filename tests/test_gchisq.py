@@ -110,3 +110,49 @@ def test_deep_left_tail_keeps_its_small_x_limit():
         limit = x ** 2 / (math.gamma(3.0) * np.prod(2 * lam))
         assert gchisq.cdf(lam, nu, np.array([x]))[0] == pytest.approx(limit, rel=1e-6)
         assert gchisq.sf(lam, nu, np.array([x]))[0] == 1.0
+
+
+def _gp_bounds(lam, nu, du, sd, terms):
+    """The two truncation bounds of the Gil-Pelaez rule after ``terms`` terms (per form)."""
+    U = (np.asarray(terms) - 0.5) * du
+    a = 4.0 * lam ** 2 * U[:, None] ** 2
+    m = 0.5 * (a / (1.0 + a)) @ nu
+    amp = np.exp(-0.25 * np.log1p(a) @ nu)
+    return amp / (np.pi * m), du * amp * (U / du) / (np.pi * (m - 1.0)) * sd
+
+
+def test_gil_pelaez_takes_the_least_term_count_that_its_bounds_allow():
+    """Concentrated forms of 400 weights: each form's count is the least of the grid at which
+    both bounds are below 2e-12, and the terms left out move the CDF by less than that (a
+    sum of four times the terms agrees within 4e-12, the rule's stated total)."""
+    from gearmj.analytic.population import gilpelaez
+
+    rng = np.random.default_rng(2)
+    nu = np.full(400, 1.0)
+    lam = np.stack([np.sort(rng.uniform(0.05, 1.0, 400) ** p)[::-1] for p in (1, 3, 6)])
+    lam /= (lam @ nu)[:, None]
+    law = gilpelaez.GilPelaez(lam, nu, np.ones(3))
+    terms = np.count_nonzero(law.phi, axis=1)
+    grid = np.concatenate(gilpelaez._TERM_GRID)
+    cdf_b, pdf_b = _gp_bounds(lam, nu, law.du, law.sd, terms)
+    assert np.all(cdf_b < 2e-12) and np.all(pdf_b < 2e-12)
+    prev = np.array([grid[grid < n].max() for n in terms])
+    cdf_p, pdf_p = _gp_bounds(lam, nu, law.du, law.sd, prev)
+    assert np.all((cdf_p >= 2e-12) | (pdf_p >= 2e-12))
+    # the same rule summed to four times the terms, written out here
+    x = law.mean[:, None] + law.sd[:, None] * np.linspace(-4, 4, 9)[None, :]
+    k = np.arange(4 * terms.max()) + 0.5
+    u = k[None, :] * law.du[:, None]
+    phi = np.exp(-0.5 * np.log(1.0 - 2j * lam[:, None, :] * u[:, :, None]) @ nu)
+    long = 0.5 - np.einsum("ck,cpk->cp", phi / (np.pi * k),
+                           np.exp(-1j * u[:, None, :] * x[:, :, None])).imag
+    assert np.max(np.abs(law.cdf(x) - long)) < 4e-12
+
+
+def test_a_form_too_wide_for_the_real_line_is_refused():
+    """One exponential weight would need ~1e12 terms: refused, not truncated."""
+    from gearmj.analytic.errors import InputError
+    from gearmj.analytic.population import gilpelaez
+
+    with pytest.raises(InputError, match="too wide"):
+        gilpelaez.GilPelaez(np.array([[1.0]]), np.array([2.0]), np.array([1.0]))

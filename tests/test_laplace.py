@@ -85,3 +85,34 @@ def test_quantiles_stay_within_their_stated_accuracy(monkeypatch):
     monkeypatch.setattr(gilpelaez, "log_laplace", log_laplace_direct)
     slow = gchisq.quantile(lam[:, None, :], nu, p)
     assert np.allclose(fast, slow, rtol=1e-9, atol=0)
+
+
+@pytest.mark.parametrize("kind", ["talbot", "gil-pelaez", "real"])
+def test_products_are_exact_to_round_off(kind):
+    """The products alone (groups of eight; at complex nodes one logarithm per node after
+    exact power-of-2 scalings, at real nodes no square roots) against extended precision:
+    within a few 1e-14 of L, as a sum of a few hundred logarithms would be."""
+    lam, nu = _forms()
+    if kind == "real":                                 # E sqrt's nodes, t = exp(y)
+        s = np.broadcast_to(np.exp(np.arange(-6.0, 8.0, 0.75)), (lam.shape[0], 19))
+    else:
+        s = _nodes(kind, lam.shape[0])
+    ref = _reference(lam, nu, s)
+    got = log_laplace_direct(lam, nu, s)
+    assert np.iscomplexobj(got) == (kind != "real")
+    assert np.max(np.abs(np.expm1((got - ref).astype(complex)))) < 1e-13
+
+
+def test_products_of_many_groups_take_a_logarithm_each():
+    """Past 512 groups of eight a node's groups are not multiplied together (their product
+    could underflow): 4800 weights, still exact to round-off (one rounding per factor and
+    product, at most ``W eps`` in ``log L``: 5e-13; ``log L`` reaches 1e3 on this contour)."""
+    rng = np.random.default_rng(8)
+    nu = np.r_[np.full(800, 2.0), np.full(4000, 1.0)]
+    lam = np.sort(rng.uniform(0.0, 1.0, (2, nu.size)) ** 4, axis=1)[:, ::-1]
+    lam = lam / (lam @ nu)[:, None]
+    s = _nodes("talbot", 2)
+    assert (800 // 8 + 4000 // 8) > laplace._MAX_GROUPS
+    ref = _reference(lam, nu, s)
+    err = np.abs(np.expm1((log_laplace_direct(lam, nu, s) - ref).astype(complex)))
+    assert np.max(err) < nu.size * np.finfo(float).eps
