@@ -1,7 +1,8 @@
 """Benchmark (issue 13): a 300-point production run-up, exact, against a sampling baseline.
 
 Run with ``python benchmarks/bench_runup.py`` (options: ``--repeats``, ``--points``,
-``--train FILE``, ``--baselines sampled dense threads floor previous``, ``--baseline-rev``).
+``--train FILE``, ``--baselines sampled dense threads floor previous``, ``--baseline-rev``,
+``--rounds``, ``--out FILE``).
 
 Task: Table 1 pair (or the train of ``--train``, e.g. ``examples/two_stage.toml``, with every
 bearing and mesh force as well), class 7, production error model (defaults), driving speed
@@ -23,7 +24,8 @@ bearing and mesh force as well), class 7, production error model (defaults), dri
 * previous route (``--baselines previous``): the run-up of the library as it was at git
   revision ``--baseline-rev`` (default ``32f5db0``: before the rank-capped groups of
   :mod:`.blockweights` and the series nodes of ``E sqrt``), unpacked with ``git archive``
-  into a temporary folder and imported from there in a subprocess; the current route runs
+  into a temporary folder and imported from there in a subprocess (the train of
+  ``--train``, or the default pair as the command builds it); the current route runs
   in a subprocess of its own, the two alternating (``--rounds``), each timed as the fast
   path (min of ``--repeats`` after a warm-up).  Reports the ratio of the minima, wall and
   CPU time of the process (less sensitive to a shared machine's load), and the largest
@@ -32,7 +34,8 @@ bearing and mesh force as well), class 7, production error model (defaults), dri
   matrices (those of 4 speeds, solved over and over to as many as the run-up solves), one
   thread and one thread per CPU: no exact route that needs these eigenvalues can be faster.
 
-Prints a markdown table and writes ``benchmarks/results/runup.json``.
+Prints a markdown table and writes ``benchmarks/results/runup.json`` (``runup_train.json``
+with ``--train``; ``--out`` names another file).
 """
 
 from __future__ import annotations
@@ -159,15 +162,23 @@ import numpy as np
 import gearmj.analytic
 if args["root"]:
     assert gearmj.analytic.__file__.startswith(args["root"]), gearmj.analytic.__file__
-from gearmj.analytic.description.files import load_train
-from gearmj.analytic.excitation.gearspeeds import train_gear_specs
 from gearmj.analytic.excitation.production import production_model
-from gearmj.analytic.lti.assembly import train_force_outputs, train_system
 from gearmj.analytic.population.runup import runup, speed_grid
-train = load_train(args["train"])
-system = train_system(train)
-outputs = train_force_outputs(train, system)
-model = production_model(train_gear_specs(train), 7)
+if args["train"]:
+    from gearmj.analytic.description.files import load_train
+    from gearmj.analytic.excitation.gearspeeds import train_gear_specs
+    from gearmj.analytic.lti.assembly import train_force_outputs, train_system
+    train = load_train(args["train"])
+    system = train_system(train)
+    outputs = train_force_outputs(train, system)
+    model = production_model(train_gear_specs(train), 7)
+else:   # the default pair, as the command builds it without --train
+    from gearmj.analytic.description.params import GearParams
+    from gearmj.analytic.excitation.production import pair_gears
+    from gearmj.analytic.lti.system import eq11_system
+    params = GearParams()
+    system, outputs = eq11_system(params), None
+    model = production_model(pair_gears(params), 7)
 speeds = speed_grid(300.0, 6000.0, args["points"])
 runup(model, system, speeds[:8], outputs=outputs)
 times, cpu = [], []
@@ -181,17 +192,18 @@ json.dump({"times": times, "cpu": cpu, "mean": res.mean_rms.tolist(),
 """
 
 
-def _child(root: str, train: str, points: int, repeats: int) -> dict:
-    arg = json.dumps({"root": root, "train": str(Path(train).resolve()), "points": points,
-                      "repeats": repeats})
+def _child(root: str, train: str | None, points: int, repeats: int) -> dict:
+    arg = json.dumps({"root": root, "train": str(Path(train).resolve()) if train else None,
+                      "points": points, "repeats": repeats})
     run = subprocess.run([sys.executable, "-c", _CHILD, arg], capture_output=True, text=True,
                          check=True, cwd=tempfile.gettempdir())
     return json.loads(run.stdout)
 
 
-def previous_route(rev: str, train: str, points: int, repeats: int, rounds: int) -> dict:
+def previous_route(rev: str, train: str | None, points: int, repeats: int, rounds: int) -> dict:
     """Same-run times of the run-up at git revision ``rev`` and of the current tree, each in
-    its own subprocess, alternating ``rounds`` times; min over all their repeats."""
+    its own subprocess, alternating ``rounds`` times; min over all their repeats (``train``
+    None: the default pair)."""
     with tempfile.TemporaryDirectory() as tmp:
         archive = subprocess.run(["git", "-C", str(REPO), "archive", rev, "gearmj", "analytic"],
                                  capture_output=True, check=True).stdout
@@ -226,6 +238,9 @@ def main() -> None:
                     help="git revision of the previous route (default: 32f5db0)")
     ap.add_argument("--rounds", type=int, default=2,
                     help="alternating subprocess pairs of the previous route (default: 2)")
+    ap.add_argument("--out", default=None,
+                    help="result file (default: benchmarks/results/runup.json, or "
+                         "runup_train.json with --train)")
     args = ap.parse_args()
     outputs = None
     if args.train is None:
@@ -284,8 +299,6 @@ def main() -> None:
         out["floor_s"] = floor
         rows += [(k, v, "") for k, v in floor.items()]
     if "previous" in args.baselines:
-        if args.train is None:
-            raise SystemExit("--baselines previous needs --train (the subprocesses load a train)")
         prev = previous_route(args.baseline_rev, args.train, speeds.size, args.repeats,
                               args.rounds)
         out["previous"] = prev
@@ -297,7 +310,7 @@ def main() -> None:
                   f"s vs {prev['current_cpu_min_s']:.2f} s: {prev['cpu_ratio']:.2f}x); mean "
                   f"{prev['max_rel_dev']['mean']:.1e}, P95 {prev['max_rel_dev']['p95']:.1e} "
                   "(relative)")]
-    path = RESULTS if args.train is None else RESULTS_TRAIN
+    path = Path(args.out) if args.out else RESULTS if args.train is None else RESULTS_TRAIN
     path.parent.mkdir(exist_ok=True)
     path.write_text(json.dumps(out, indent=2) + "\n")
     print(f"{out['model']}, {speeds.size} speeds")
