@@ -26,7 +26,8 @@ bearing and mesh force as well), class 7, production error model (defaults), dri
   :mod:`.blockweights` and the series nodes of ``E sqrt``), unpacked with ``git archive``
   into a temporary folder and imported from there in a subprocess (the train of
   ``--train``, or the default pair as the command builds it); the current route runs
-  in a subprocess of its own, the two alternating (``--rounds``), each timed as the fast
+  in a subprocess of its own, the two alternating (``--rounds``; every other round the previous
+  route first), each timed as the fast
   path (min of ``--repeats`` after a warm-up).  Reports the ratio of the minima, wall and
   CPU time of the process (less sensitive to a shared machine's load), and the largest
   relative deviation of the mean and P95 between the two routes.
@@ -210,9 +211,9 @@ def previous_route(rev: str, train: str | None, points: int, repeats: int, round
         subprocess.run(["tar", "-x", "-C", tmp], input=archive, check=True)
         Path(tmp, "analytic").rename(Path(tmp, "gearmj", "analytic"))
         cur, old = [], []
-        for _ in range(rounds):
-            cur.append(_child("", train, points, repeats))
-            old.append(_child(tmp, train, points, repeats))
+        for i in range(rounds):     # ABBA: neither route always runs first
+            for root in ("", tmp)[::(-1) ** i]:
+                (old if root else cur).append(_child(root, train, points, repeats))
     t_cur = min(t for c in cur for t in c["times"])
     t_old = min(t for c in old for t in c["times"])
     dev = {k: float(np.max(np.abs(np.array(cur[0][k]) / np.array(old[0][k]) - 1)))
