@@ -92,16 +92,22 @@ class _Contour:
         # the contour's nodes and its real point r in one evaluation of log L
         logl = _log_laplace(lam, nu, np.concatenate([self.s, self.r[..., None]], axis=-1)
                             .astype(complex))
-        self.logl, self.logl0 = logl[..., :-1], logl[..., -1].real
+        # log of L(s) / s (the CDF's transform), once for every point it is inverted at
+        self.logl = logl[..., :-1] - np.log(self.s)
+        self.logl0 = logl[..., -1].real - np.log(self.r)
+
+    def cdf_pdf(self, x: NDArray) -> tuple[NDArray, NDArray]:
+        """CDF and density of the normalised form at ``x``, from one exponential per node
+        (the density's terms are the CDF's times ``s``)."""
+        terms = np.exp(x[..., None] * self.s + self.logl) * (1.0 + 1j * _SIGMA)
+        end = 0.5 * np.exp(self.r * x + self.logl0)
+        scale = self.r / _N
+        return (scale * (end + terms.real.sum(axis=-1)),
+                scale * (end * self.r + (terms * self.s).real.sum(axis=-1)))
 
     def invert(self, x: NDArray, *, density: bool) -> NDArray:
         """CDF (``density=False``) or density of the normalised form at ``x``."""
-        logl, logl0 = self.logl, self.logl0
-        if not density:
-            logl = logl - np.log(self.s)
-            logl0 = logl0 - np.log(self.r)
-        terms = np.exp(x[..., None] * self.s + logl) * (1.0 + 1j * _SIGMA)
-        return self.r / _N * (0.5 * np.exp(self.r * x + logl0) + terms.real.sum(axis=-1))
+        return self.cdf_pdf(x)[1 if density else 0]
 
 
 def _talbot(lam: NDArray, nu: NDArray, x: NDArray, design: NDArray, *, density: bool) -> NDArray:
@@ -190,8 +196,7 @@ def _quantile_talbot(lam_f: NDArray, nu: NDArray, p_f: NDArray, x: NDArray) -> N
     for _ in range(4):   # a case is redone on a contour designed at its answer if it moved far
         design = x[todo].copy()
         contour = _Contour(lam_f[todo], nu, design)
-        xs, done = _newton(lambda z: (contour.invert(z, density=False),
-                                      contour.invert(z, density=True)), design, p_f[todo])
+        xs, done = _newton(contour.cdf_pdf, design, p_f[todo])
         x[todo] = xs
         # round-off grows as exp(0.4 N x / design): redo the cases that moved > 30 % or have
         # not converged
