@@ -127,7 +127,7 @@ class GilPelaez:
         self.span = np.maximum(np.asarray(x_max, float), _chernoff_point(lam, nu, _GP_TOL))
         self.du = 2.0 * np.pi / self.span
         terms = _terms(lam, nu, self.du, self.sd)
-        self.k = np.arange(int(terms.max())) + 0.5
+        self.k = np.arange(int(terms.max()) if terms.size else int(_TERM_GRID[0][0])) + 0.5
         logphi = np.full((lam.shape[0], self.k.size), -np.inf + 0j)   # beyond a form's terms: 0
         for n in np.unique(terms):          # the forms that need n terms, together
             rows = np.flatnonzero(terms == n)
