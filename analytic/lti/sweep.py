@@ -1,10 +1,10 @@
 """Vectorised parameter sweeps of the packaged pair: RMS of every DOF and force over one parameter.
 
-The points are assembled as stacks of Eq. 11 systems (:func:`gearmj.analytic.lti.system.eq11_batch`,
-which the tests hold equal to the MJCF extraction to 1e-12 for random parameter sets), with
-the pair's force outputs (``F_bearing_1``, ``F_bearing_2``, ``F_mesh``, as
-:func:`gearmj.analytic.lti.outputs.pair_force_outputs` writes them), as one
-:class:`gearmj.analytic.lti.stack.TrainStack`, and integrated by the train sweep's kernel
+The points are assembled as stacks of the pair's one-mesh train
+(:func:`gearmj.analytic.description.schema.as_train`) by the stack assembly of every train
+(:func:`gearmj.analytic.lti.stack.train_stack`, with the swept parameter as one of its
+columns), which gives Eq. 11 and the pair's force outputs (``F_bearing_1``, ``F_bearing_2``,
+``F_mesh``) under their names, and integrated by the train sweep's kernel
 (:func:`gearmj.analytic.lti.stacksweep.stack_mean_square`: the closed form a stack at once,
 Gauss quadrature of the same pole-residue form for outputs whose closed form cancels badly,
 the one-system functions for nearly defective points).  Stacks are sized by
@@ -26,9 +26,10 @@ from gearmj.analytic.lti.frf import Quantity
 from gearmj.analytic.lti.meansquare import batch_size
 from gearmj.analytic.description.params import GearParams
 from gearmj.analytic.excitation.spectra import ErrorSpectrum, PiecewiseLinearSpectrum
-from gearmj.analytic.lti.stack import TrainStack
+from gearmj.analytic.description.schema import as_train
+from gearmj.analytic.lti.stack import TrainStack, base_columns, train_stack
 from gearmj.analytic.lti.stacksweep import stack_mean_square
-from gearmj.analytic.lti.system import DOFS, eq11_batch
+from gearmj.analytic.lti.system import DOFS
 
 __all__ = ["Spacing", "SweepResult", "sweep", "sweep_values"]
 
@@ -145,7 +146,6 @@ def sweep(base: GearParams, param: str, values: NDArray, spectrum: ErrorSpectrum
     for v in (vals.min(), vals.max()):
         base.replace(**{param: float(v)})  # validation of the range ends
     start = time.perf_counter()
-    fixed = {n: float(v) for n, v in base.as_dict().items()}
     n_seg = spectrum.omega_rad_s.size - 1 if isinstance(spectrum, PiecewiseLinearSpectrum) else 1
     step = batch_size(n_seg, len(DOFS))
     with_forces = quantity is Quantity.DISPLACEMENT
@@ -156,9 +156,7 @@ def sweep(base: GearParams, param: str, values: NDArray, spectrum: ErrorSpectrum
     for s in range(0, vals.size, step):
         # one batch of systems at a time: memory stays within the closed form's budget
         chunk = vals[s:s + step]
-        arrays = {n: np.full(chunk.size, v) for n, v in fixed.items()}
-        arrays[param] = chunk
-        st = _pair_stack(arrays, with_forces)
+        st = _pair_stack(base, param, chunk, with_forces)
         share, fshare, (q, r) = stack_mean_square(st, 0, spectrum, (spectrum,), MESH_NAMES,
                                                   quantity=quantity)
         ms[s:s + chunk.size] = share
@@ -169,28 +167,30 @@ def sweep(base: GearParams, param: str, values: NDArray, spectrum: ErrorSpectrum
                        n_quad, n_redo)
 
 
-#: the packaged pair's force outputs (:func:`gearmj.analytic.lti.outputs.pair_force_outputs`)
+#: the packaged pair's force outputs (:func:`gearmj.analytic.lti.assembly.force_outputs`)
 FORCES = ("F_bearing_1", "F_bearing_2", "F_mesh")
 #: the packaged pair's mesh
 MESH_NAMES = ("mesh",)
+#: each swept parameter as a column of its one-mesh train's stack: ``(column, element)``
+_COLUMNS = {"m1": ("gear_mass", 0), "m2": ("gear_mass", 1), "I1": ("gear_inertia", 0),
+            "I2": ("gear_inertia", 1), "R_b1": ("gear_radius", 0), "R_b2": ("gear_radius", 1),
+            "k_y1": ("bearing_k", 0), "k_y2": ("bearing_k", 1), "c_y1": ("bearing_c", 0),
+            "c_y2": ("bearing_c", 1), "I_m": ("inertia", 0), "I_b": ("inertia", 1),
+            "k_p": ("shaft_k", 0), "k_g": ("shaft_k", 1), "c_p": ("shaft_c", 0),
+            "c_g": ("shaft_c", 1), "k_t": ("mesh_k", 0), "c_t": ("mesh_c", 0)}
 
 
-def _pair_stack(v: dict[str, NDArray], with_forces: bool) -> TrainStack:
-    """Eq. 11 of every point of ``v`` and the pair's forces, as a one-mesh stack.
-
-    ``F_bearing_i = k_yi y_i + c_yi y_i'``, ``F_mesh = k_t (J x + e) + c_t (J x' + e')``
-    (the sign of :func:`gearmj.analytic.lti.outputs.mesh_force_outputs`).
-    """
-    M, C, K, J = eq11_batch(v)
-    B, n = J.shape
-    k, c = v["k_t"][:, None], v["c_t"][:, None]
-    nf = len(FORCES) if with_forces else 0
-    Dx, Dv = np.zeros((B, nf, n)), np.zeros((B, nf, n))
-    De, Ded = np.zeros((B, nf, 1)), np.zeros((B, nf, 1))
+def _pair_stack(base: GearParams, param: str, chunk: NDArray, with_forces: bool) -> TrainStack:
+    """The stack of the pair's one-mesh train (:func:`~gearmj.analytic.description.schema.
+    as_train`) with ``param`` at each value of ``chunk``: the assembly of every train
+    (:func:`~gearmj.analytic.lti.stack.train_stack`), Eq. 11's names, the forces
+    ``F_bearing_1``, ``F_bearing_2``, ``F_mesh`` (none for a velocity sweep)."""
+    train = as_train(base)
+    column, element = _COLUMNS[param]
+    values = np.tile(np.asarray(base_columns(train)[column], float), (chunk.size, 1))
+    values[:, element] = chunk
+    st = train_stack(train, {column: values}, size=chunk.size)
     if with_forces:
-        for row, (dof, kb, cb) in enumerate((("y1", "k_y1", "c_y1"), ("y2", "k_y2", "c_y2"))):
-            Dx[:, row, DOFS.index(dof)] = v[kb]
-            Dv[:, row, DOFS.index(dof)] = v[cb]
-        Dx[:, 2], Dv[:, 2] = k * J, c * J
-        De[:, 2, 0], Ded[:, 2, 0] = k[:, 0], c[:, 0]
-    return TrainStack(DOFS, M, C, K, J[:, None, :], k, c, Dx, Dv, De, Ded, FORCES[:nf])
+        return st
+    return dataclasses.replace(st, Dx=st.Dx[:, :0], Dv=st.Dv[:, :0], De=st.De[:, :0],
+                               Ded=st.Ded[:, :0], forces=())
