@@ -33,8 +33,11 @@ KEYS: dict[str, dict[str, tuple[str, bool]]] = {
              "profile_shift": ("shift", False), "tip_diameter_m": ("pos", False),
              "bore_diameter_m": ("pos", False), "youngs_modulus_pa": ("pos", False),
              "poisson_ratio": ("poisson", False),
-             # production errors of this gear
-             "iso_class": ("class", False)},
+             # production errors of this gear: its class and/or its own tolerances
+             "iso_class": ("class", False), "single_pitch_tolerance_m": ("pos", False),
+             "cumulative_pitch_tolerance_m": ("pos", False),
+             "profile_form_tolerance_m": ("pos", False),
+             "profile_slope_tolerance_m": ("pos", False), "runout_tolerance_m": ("pos", False)},
     "shaft": {"ends": ("pair", True), "stiffness_nm_rad": ("pos", True),
               "damping_nms_rad": ("pos", True)},
     "mesh": {"gears": ("pair", True), "stiffness_n_m": ("pos", True),
@@ -253,4 +256,6 @@ def check_mesh_stiffness(where: str, t: dict[str, Any]) -> None:
 #: the optional keys of a ``[[gear]]`` that are stored as they are
 GEAR_EXTRA: tuple[str, ...] = (
     "pressure_angle_deg", "face_width_m", "helix_angle_deg", "profile_shift", "tip_diameter_m",
-    "bore_diameter_m", "youngs_modulus_pa", "poisson_ratio", "iso_class")
+    "bore_diameter_m", "youngs_modulus_pa", "poisson_ratio", "iso_class",
+    "single_pitch_tolerance_m", "cumulative_pitch_tolerance_m", "profile_form_tolerance_m",
+    "profile_slope_tolerance_m", "runout_tolerance_m")

@@ -79,6 +79,12 @@ class Gear:
         Material [Pa, -].
     iso_class : int or None
         ISO 1328-1 flank tolerance class of this gear (1 to 11), for production errors.
+    single_pitch_tolerance_m, cumulative_pitch_tolerance_m : float or None
+        This gear's own ``f_pT`` and ``F_pT`` [m] (ISO 1328-1), in place of its class's.
+    profile_form_tolerance_m, profile_slope_tolerance_m : float or None
+        Its own ``f_falphaT`` and ``f_HalphaT`` [m] (ISO 1328-1).
+    runout_tolerance_m : float or None
+        Its own runout tolerance ``F_rT`` [m] (ISO 1328-2).
     """
 
     name: str
@@ -98,6 +104,11 @@ class Gear:
     youngs_modulus_pa: float | None = None
     poisson_ratio: float | None = None
     iso_class: int | None = None
+    single_pitch_tolerance_m: float | None = None
+    cumulative_pitch_tolerance_m: float | None = None
+    profile_form_tolerance_m: float | None = None
+    profile_slope_tolerance_m: float | None = None
+    runout_tolerance_m: float | None = None
 
 
 @dataclasses.dataclass(frozen=True)

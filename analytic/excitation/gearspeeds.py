@@ -25,8 +25,14 @@ from gearmj.analytic.description.schema import Train, as_train
 from gearmj.analytic.errors import InputError
 from gearmj.analytic.excitation.iso1328 import reference_diameter_m
 
-__all__ = ["GearSpec", "pair_gears", "shaft_speed_ratios", "train_gear_specs", "gear_specs",
-           "input_body"]
+#: a gear's own tolerance keys (its ``[[gear]]`` table) and their ISO symbols
+TOLERANCE_KEYS: tuple[tuple[str, str], ...] = (
+    ("single_pitch_tolerance_m", "f_pT"), ("cumulative_pitch_tolerance_m", "F_pT"),
+    ("profile_form_tolerance_m", "f_falphaT"), ("profile_slope_tolerance_m", "f_HalphaT"),
+    ("runout_tolerance_m", "F_rT"))
+
+__all__ = ["GearSpec", "TOLERANCE_KEYS", "pair_gears", "shaft_speed_ratios", "train_gear_specs",
+           "gear_specs", "input_body"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,6 +58,9 @@ class GearSpec:
     helix_angle_rad : float
         Reference helix angle [rad] (0: spur); ``module_m`` and ``pressure_angle_rad`` are
         then the normal ones.
+    tolerances_m : tuple of (str, float)
+        This gear's own tolerances [m] by symbol (``f_pT``, ``F_pT``, ``f_falphaT``,
+        ``f_HalphaT``, ``F_rT``; :data:`TOLERANCE_KEYS`), in place of its class's.
     """
 
     name: str
@@ -62,6 +71,13 @@ class GearSpec:
     mesh: int = 0
     quality_class: int | None = None
     helix_angle_rad: float = 0.0
+    tolerances_m: tuple[tuple[str, float], ...] = ()
+
+    @property
+    def takes_model_class(self) -> bool:
+        """Whether the model's class sizes some of this gear's tolerances: it has no class
+        of its own and gives fewer than all five of :data:`TOLERANCE_KEYS` itself."""
+        return self.quality_class is None and len(dict(self.tolerances_m)) < len(TOLERANCE_KEYS)
 
     @property
     def reference_diameter_m(self) -> float:
@@ -171,7 +187,9 @@ def train_gear_specs(train: Train, *, input_name: str | None = None) -> tuple[Ge
     ratio = shaft_speed_ratios(train, input_name=input_name)
     return tuple(GearSpec(train.label(g.name), int(g.teeth), float(g.module_m),
                           math.radians(g.pressure_angle_deg), ratio[g.name], mesh_of[g.name],
-                          g.iso_class, math.radians(g.helix_angle_deg or 0.0))
+                          g.iso_class, math.radians(g.helix_angle_deg or 0.0),
+                          tuple((sym, float(getattr(g, key))) for key, sym in TOLERANCE_KEYS
+                                if getattr(g, key) is not None))
                  for g in train.gears)
 
 

@@ -209,10 +209,20 @@ class ProductionModel:
         f = check_speed(speed_rpm) / 60.0
         return {g.mesh: float(g.teeth * g.speed_ratio * f) for g in self.gears}
 
-    def gear_classes(self) -> dict[str, int]:
-        """The ISO 1328 class each gear is made to (its own, else the model's)."""
-        return {g.name: int(g.quality_class if g.quality_class is not None
-                            else self.quality_class) for g in self.gears}
+    def gear_classes(self) -> dict[str, int | None]:
+        """The ISO 1328 class each gear is made to (its own, else the model's; None for a
+        gear that gives every tolerance itself)."""
+        out = {}
+        for g in self.gears:
+            c = g.quality_class if g.quality_class is not None else (
+                self.quality_class if g.takes_model_class else None)
+            out[g.name] = None if c is None else int(c)
+        return out
+
+    def own_tolerances(self) -> dict[str, dict[str, float]]:
+        """The tolerances [m] that gears give themselves, by gear and symbol (only gears
+        that give some)."""
+        return {g.name: dict(g.tolerances_m) for g in self.gears if g.tolerances_m}
 
     def describe(self) -> str:
         """One-line statement of the model and its assumption."""
@@ -221,8 +231,10 @@ class ProductionModel:
         if len(classes) == 1:
             which = f"class {classes.pop()}"
         else:
-            which = "classes " + ", ".join(f"{n} {c}" for n, c in self.gear_classes().items())
-        return f"{which}, teeth {teeth}; {self.assumption.describe()}"
+            which = "classes " + ", ".join(f"{n} {'own' if c is None else c}"
+                                           for n, c in self.gear_classes().items())
+        own = "".join(f"; {n}'s own {', '.join(t)}" for n, t in self.own_tolerances().items())
+        return f"{which}{own}, teeth {teeth}; {self.assumption.describe()}"
 
     def draw(self, rng: np.random.Generator, size: int | None = None) -> NDArray[np.complex128]:
         """Line amplitudes of one gearbox, shape (nline, nmesh) [m], or ``size`` of them.

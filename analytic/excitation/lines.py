@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gearmj.analytic.excitation.iso1328 import tolerances
-from gearmj.analytic.excitation.gearspeeds import GearSpec
+from gearmj.analytic.excitation.gearspeeds import TOLERANCE_KEYS, GearSpec
 from gearmj.analytic.excitation.linemodel import (Component, GearErrorSizes, LineBlock,
                                                   ProductionAssumption, ProductionModel,
                                                   runout_tolerance_m)
@@ -25,27 +25,37 @@ from gearmj.analytic.excitation.linemodel import (Component, GearErrorSizes, Lin
 __all__ = ["build"]
 
 
-def _sizes(gear: GearSpec, quality_class: int | None, a: ProductionAssumption) -> GearErrorSizes:
-    """Tolerances of ``gear`` (its own class, else ``quality_class``) and their SDs."""
+def _tolerances(gear: GearSpec, quality_class: int | None) -> dict[str, float]:
+    """``f_pT, F_pT, f_falphaT, f_HalphaT, F_rT`` of ``gear`` [m]: its own where it gives
+    them, the rest from its own class, else ``quality_class``."""
+    own = dict(gear.tolerances_m)
     qc = gear.quality_class if gear.quality_class is not None else quality_class
+    if qc is None:   # every tolerance is the gear's own (production_model checks it)
+        return {sym: own[sym] for _, sym in TOLERANCE_KEYS}
     d = gear.reference_diameter_m
     t = tolerances(qc, reference_diameter_m=d, module_m=gear.module_m)
     fr = runout_tolerance_m(qc, reference_diameter_m=d, module_m=gear.module_m)
+    return {**{"f_pT": t.single_pitch_m, "F_pT": t.total_cumulative_pitch_m,
+               "f_falphaT": t.profile_form_m, "f_HalphaT": t.profile_slope_m, "F_rT": fr},
+            **own}
+
+
+def _sizes(gear: GearSpec, quality_class: int | None, a: ProductionAssumption) -> GearErrorSizes:
+    """Tolerances of ``gear`` (:func:`_tolerances`) and their SDs."""
+    tol = _tolerances(gear, quality_class)
     n, cos_a = a.sigma_span, math.cos(gear.transverse_pressure_angle_rad)
     on = set(a.components)
     sd = {
-        "runout": fr / (2 * n) if Component.RUNOUT in on else 0.0,
-        "cumulative-pitch": cos_a * t.total_cumulative_pitch_m / (2 * n)
+        "runout": tol["F_rT"] / (2 * n) if Component.RUNOUT in on else 0.0,
+        "cumulative-pitch": cos_a * tol["F_pT"] / (2 * n)
         if Component.CUMULATIVE_PITCH in on else 0.0,
-        "single-pitch": cos_a * t.single_pitch_m / (n * math.sqrt(2))
+        "single-pitch": cos_a * tol["f_pT"] / (n * math.sqrt(2))
         if Component.SINGLE_PITCH in on else 0.0,
-        "profile-slope": t.profile_slope_m / n if Component.PROFILE in on else 0.0,
-        "profile-form": t.profile_form_m / (2 * n) if Component.PROFILE in on else 0.0,
-        "profile-tooth": a.tooth_slope_share * t.profile_slope_m / n
+        "profile-slope": tol["f_HalphaT"] / n if Component.PROFILE in on else 0.0,
+        "profile-form": tol["f_falphaT"] / (2 * n) if Component.PROFILE in on else 0.0,
+        "profile-tooth": a.tooth_slope_share * tol["f_HalphaT"] / n
         if Component.PROFILE_TOOTH in on else 0.0,
     }
-    tol = {"f_pT": t.single_pitch_m, "F_pT": t.total_cumulative_pitch_m,
-           "f_falphaT": t.profile_form_m, "f_HalphaT": t.profile_slope_m, "F_rT": fr}
     return GearErrorSizes(gear.name, tol, sd)
 
 

@@ -113,10 +113,10 @@ def production_model(gears: tuple[GearSpec, ...], quality_class: int | None, *,
                               or not lo <= c <= hi):
             raise InputError(f"quality class {c!r} is not allowed; use a whole number {lo} "
                              f"to {hi}")
-    bare = [g.name for g in gears if g.quality_class is None]
+    bare = [g.name for g in gears if g.takes_model_class]
     if quality_class is None and bare:
-        raise InputError(f"gear {bare[0]} has no ISO 1328 class: give --class A (1-11) or "
-                         "iso_class in its [[gear]] table")
+        raise InputError(f"gear {bare[0]} has no ISO 1328 class: give --class A (1-11), or "
+                         "iso_class or all five tolerances in its [[gear]] table")
     a = assumption or ProductionAssumption()
     nm = n_mesh if n_mesh is not None else 1 + max(g.mesh for g in gears)
     if any(not 0 <= g.mesh < nm for g in gears):

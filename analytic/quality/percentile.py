@@ -108,9 +108,9 @@ def required_class_by_percentile(gears: tuple[GearSpec, ...], system: LinearSyst
     names = tuple(system.dofs) + (tuple(outputs.names) if outputs is not None else ())
     if dof not in names:
         raise InputError(f"unknown output {dof!r}; choose from {', '.join(names)}")
-    if all(g.quality_class is not None for g in gears):
-        raise InputError("every gear has its own iso_class: the class search has no gear to "
-                         "choose a class for")
+    if not any(g.takes_model_class for g in gears):
+        raise InputError("every gear has its own iso_class or tolerances: the class search "
+                         "has no gear to choose a class for")
     if not (isinstance(limit, (int, float)) and math.isfinite(limit) and limit > 0):
         raise InputError(f"--limit {limit!r}: must be a positive RMS (SI)")
     if not (isinstance(percentile, (int, float)) and 0 < percentile < 100):

@@ -46,9 +46,9 @@ def mc_batch(args: argparse.Namespace) -> int:
     if args.out:
         check_writable_dir(args.out)  # fail now, not after the ensemble
     choice, gears = production_target(args)
-    if args.quality_class is None and any(g.quality_class is None for g in gears):
+    if args.quality_class is None and any(g.takes_model_class for g in gears):
         raise InputError("--error-model production needs --class A (1-11) for the gears "
-                         "without an iso_class of their own")
+                         "without an iso_class (or all five tolerances) of their own")
     model = production_from(args, gears, args.quality_class)
     target = choice.description
     bar = ProgressBar("gearmj mc", enabled=not args.quiet)

@@ -70,9 +70,9 @@ def production_from(args: argparse.Namespace, gears: tuple[GearSpec, ...],
         When a gear has no class, or ``--class`` is given but every gear has its own
         ``iso_class`` (it would change nothing).
     """
-    if quality_class is not None and all(g.quality_class is not None for g in gears):
-        raise InputError(f"--class {quality_class}: every gear has its own iso_class, so it "
-                         "would change nothing; leave it out")
+    if quality_class is not None and not any(g.takes_model_class for g in gears):
+        raise InputError(f"--class {quality_class}: every gear has its own iso_class or "
+                         "tolerances, so it would change nothing; leave it out")
     return production_model(gears, quality_class, assumption=assumption_from(args))
 
 

@@ -82,6 +82,9 @@ def quality_by_percentile(args: argparse.Namespace) -> int:
     fixed = {g.name: g.quality_class for g in gears if g.quality_class is not None}
     if fixed:
         out["fixed_gear_classes"] = fixed
+    own = {g.name: dict(g.tolerances_m) for g in gears if g.tolerances_m}
+    if own:
+        out["own_tolerances_m"] = own
     # every output's law at the answer (the tightest class when none meets the limit)
     at = res.required_class if res.required_class is not None else min(
         r.quality_class for r in res.rows)
@@ -115,6 +118,7 @@ def _law(args: argparse.Namespace, gears, system, forces, quality_class: int | N
     return {
         "error_model": "production", "assumption": st.assumption,
         "class": quality_class, "gear_classes": model.gear_classes(),
+        **({"own_tolerances_m": model.own_tolerances()} if model.own_tolerances() else {}),
         "speed_rpm": args.speed_rpm,
         "mesh_frequency_hz": float(st.mesh_frequency_hz[0]),
         "meshes": {m: {"mesh_frequency_hz": float(st.mesh_frequencies_hz[0, i])}
