@@ -18,7 +18,8 @@ of ``log L``) below 1e-16, so the series is exact to round-off, like the product
 replaces.  Each weight's powers stop where ``x_j^p`` falls below ``tau = 1e-17 / W`` for
 every form: the terms so left out of weight ``j`` sum to at most ``nu_j tau / ((p_j + 1)
 (1 - rho)) <= nu_j tau``, so at most ``W tau = 1e-17`` in ``log L`` in all (a weight of 1e-3
-needs 7 powers, one of 0.2 needs 27, instead of the ``P`` ~ 50 of the largest).  :func:`log_laplace` uses it where the weights come in the sorted runs that
+needs 7 powers, one of 0.2 needs 27, instead of the ``P`` ~ 50 of the largest).
+:func:`log_laplace` uses it where the weights come in the sorted runs that
 :mod:`.population` produces and enough of them are small; otherwise it multiplies every
 factor (:func:`log_laplace_direct`).
 """
@@ -49,8 +50,9 @@ def log_laplace_direct(lam: NDArray, nu: NDArray, s: NDArray) -> NDArray:
     nor underflow.  At complex nodes the groups are scaled by powers of 2 (exactly) to
     moduli in [0.35, 1) and multiplied together, so each node takes one complex logarithm
     (and the scales' exponents); at real nodes ``s >= 0`` every factor is real and at least
-    1, so the 1-dof run needs no square root: half the logarithm of its groups.  Where a factor exceeds 1e37 (a contour for a point deep in the left tail) each
-    factor gets its own logarithm, so ``L`` underflows to 0 instead of overflowing.
+    1, so the 1-dof run needs no square root: half the logarithm of its groups.  Where a
+    factor exceeds 1e37 (a contour for a point deep in the left tail) each factor gets its
+    own logarithm, so ``L`` underflows to 0 instead of overflowing.
     """
     k = int(np.count_nonzero(nu == 2))
     # far into the left tail (a contour designed for a tiny x) a factor can exceed 1e37,
