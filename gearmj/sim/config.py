@@ -198,12 +198,6 @@ class LoadedConfig:
         _finite("--backlash", self.backlash_m, lo=0.0)
         _finite("mesh damping ratio", self.mesh_damping_ratio, lo=0.0)
 
-    def load_torque(self, params: GearParams) -> float:
-        """``M2`` [N m]: the given value, or the balanced ``M1 R_b2 / R_b1``."""
-        if self.load_torque_nm is None:
-            return self.input_torque_nm * params.R_b2 / params.R_b1
-        return float(self.load_torque_nm)
-
 
 def mesh_damping_for_ratio(params: GearParams, k_mean: float, ratio: float) -> float:
     """``c_t = ratio * 2 sqrt(k_mean m_e)`` [N s/m], ``m_e = 1/(R_b1^2/I1 + R_b2^2/I2)``."""
