@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 
 from gearmj.analytic.description.schema import as_train
 from gearmj.analytic.errors import InputError
@@ -160,11 +161,12 @@ def mc_loaded(args: argparse.Namespace, bar_for) -> int:
     config = ensemble_config(args, timestep_s=timestep, integrator=integrator)
     if args.out:
         check_writable_dir(args.out)  # fail now, not after the ensemble
-    plan = plan_loaded_meshes(model, spectra, config, **inputs,
-                              outputs=case.outputs,
-                              control_variate=args.control_variate,
-                              integrator_bias=None if chosen is None else chosen.bias,
-                              point=point)
+    with warnings.catch_warnings():  # the case's notice has said it (bodies, balance)
+        warnings.filterwarnings("ignore", "the torques are not balanced", RuntimeWarning)
+        plan = plan_loaded_meshes(model, spectra, config, **inputs, outputs=case.outputs,
+                                  control_variate=args.control_variate,
+                                  integrator_bias=None if chosen is None else chosen.bias,
+                                  point=point)
     if chosen is None:
         _check_given_step(plan, model, spectra, inputs, args.bias_bound)
     with executor_from(args) as executor:
