@@ -89,3 +89,30 @@ def test_runup_and_quality_commands_take_them(capsys):
                "--dof", "y_g1", "--percentile", "95", "--speed-rpm", "1800", *every])
     err = capsys.readouterr().err
     assert rc == 2 and "own iso_class or tolerances" in err
+
+
+def test_the_design_reports_dynamic_factor_takes_a_gears_own_deviations():
+    """ISO 6336's K_v (Method B) reads the larger f_pT and f_falphaT of the mesh's two gears:
+    a gear's own tolerance where it gives one."""
+    from importlib import resources
+
+    from gearmj.reports.design.case import DesignInputs, design_case
+    from gearmj.reports.design.runup import dynamic_factor_section, runup_section
+    from gearmj.reports.design.spread import output_population
+    from gearmj.reports.design.structure import campbell_section, modes_section
+
+    speeds = np.array([1500.0, 4000.0])
+    out = {}
+    with resources.as_file(resources.files("gearmj.examples") / "paper_gears.toml") as path:
+        for own in ((), ("gear.g1.single_pitch_tolerance_m=5e-05",
+                         "gear.g2.profile_form_tolerance_m=4e-05")):
+            case = design_case(load_train(path, assignments=own),
+                               DesignInputs((1000.0, 5500.0), 200.0, 7, "test"))
+            model = production_model(case.gear_specs(), 7, n_mesh=1)
+            pop = output_population(model, case.system, case.outputs, speeds)
+            fn = modes_section(case).natural_frequencies_hz
+            ru = runup_section(case, pop, campbell_section(case, fn), model, fn)
+            out[own] = dynamic_factor_section(case, pop, ru).iso_inputs[0]
+    plain, given = out.values()
+    assert plain["pitch_deviation_m"] < 5e-5 and plain["profile_form_deviation_m"] < 4e-5
+    assert given["pitch_deviation_m"] == 5e-5 and given["profile_form_deviation_m"] == 4e-5

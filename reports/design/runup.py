@@ -270,6 +270,9 @@ def dynamic_factor_section(case: DesignCase, pop: OutputPopulation, runup: RunUp
         tol = [tolerances(case.inputs.quality_class, reference_diameter_m=spec[g.name].teeth
                           * spec[g.name].module_m, module_m=spec[g.name].module_m)
                for g in (a, b)]
+        own = [dict(spec[g.name].tolerances_m) for g in (a, b)]  # a gear's own win
+        f_pt = max(o.get("f_pT", t.single_pitch_m) for o, t in zip(own, tol))
+        f_fa = max(o.get("f_falphaT", t.profile_form_m) for o, t in zip(own, tol))
         n_e1 = resonance_speed_rpm(pinion_teeth=a.teeth, mesh_stiffness_n_m=mesh.stiffness_n_m,
                                    inertias_kg_m2=(a.inertia_kg_m2, b.inertia_kg_m2),
                                    base_radii_m=(a.base_radius_m, b.base_radius_m))
@@ -281,16 +284,14 @@ def dynamic_factor_section(case: DesignCase, pop: OutputPopulation, runup: RunUp
             pinion_rpm / n_e1, total_contact_ratio=eps,
                                  c_prime_n_m2=cg / (0.75 * eps + 0.25), c_gamma_alpha_n_m2=cg,
                                  line_load_n_m=max(w, 1.0),
-                                 pitch_deviation_m=max(t.single_pitch_m for t in tol),
-                                 profile_form_deviation_m=max(t.profile_form_m for t in tol),
+                                 pitch_deviation_m=f_pt, profile_form_deviation_m=f_fa,
                                  tip_relief_m=0.0))
         info.append({"mesh": mesh.name, "resonance_speed_rpm": n_e1,
                      "resonance_input_speed_rpm": n_e1 / case.speed_ratio[a.name],
                      "contact_ratio": eps,
                      "contact_ratio_source": eps_src, "face_width_m": width,
                      "line_load_n_m": w if width else None,
-                     "pitch_deviation_m": max(t.single_pitch_m for t in tol),
-                     "profile_form_deviation_m": max(t.profile_form_m for t in tol),
+                     "pitch_deviation_m": f_pt, "profile_form_deviation_m": f_fa,
                      "static_force_n": f_static})
     return DynamicFactorSection(s, names, np.abs(case.static_mesh_force_n), np.array(fac).T,
                                 np.array(kv).T, tuple(info), percentile, np.array(per_pk).T,
