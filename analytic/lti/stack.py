@@ -25,8 +25,8 @@ from gearmj.analytic.lti.system import LinearSystem
 from gearmj.analytic.description.schema import NUMERIC_KEYS, SECTIONS, Train
 from gearmj.analytic.description.files import apply_assignments, read_train_data
 
-__all__ = ["TrainStack", "train_stack", "stack_for", "parse_param", "raw_after", "COLUMN",
-           "base_columns"]
+__all__ = ["TrainStack", "train_stack", "stack_for", "column_stack", "parse_param",
+           "raw_after", "COLUMN"]
 
 #: swept key -> column of :class:`TrainStack` it sets (None: no column)
 COLUMN: Mapping[tuple[str, str], str | None] = MappingProxyType({
@@ -145,7 +145,7 @@ def train_stack(train: Train, columns: Mapping[str, NDArray] | None = None, *,
         Number of variants ``B``.
     """
     g, ine, sh, me = train.gears, train.inertias, train.shafts, train.meshes
-    base = base_columns(train)
+    base = _base_columns(train)
     col = {k: np.tile(np.asarray(v, float), (size, 1)) for k, v in base.items()}
     for k, v in (columns or {}).items():
         col[k] = np.asarray(v, float).reshape(size, -1)
@@ -216,12 +216,18 @@ def stack_for(train: Train, section: str, which: str, key: str, column: str | No
         if values is None:
             return train_stack(train, size=chunk.size)
         chunk = values
-    arr = np.tile(np.asarray(base_columns(train)[column], float), (chunk.size, 1))
-    arr[:, pos] = chunk
-    return train_stack(train, {column: arr}, size=chunk.size)
+    return column_stack(train, column, pos, chunk)
 
 
-def base_columns(train: Train) -> dict[str, list[float]]:
+def column_stack(train: Train, column: str, element: int, values: NDArray) -> TrainStack:
+    """The stack of ``train`` with element ``element`` of ``column`` (a column of
+    :func:`train_stack`) at each of ``values`` [SI], every other value the description's."""
+    arr = np.tile(np.asarray(_base_columns(train)[column], float), (values.size, 1))
+    arr[:, element] = values
+    return train_stack(train, {column: arr}, size=values.size)
+
+
+def _base_columns(train: Train) -> dict[str, list[float]]:
     """The values of every column of :func:`train_stack`, from the description."""
     g, ine, sh, me = train.gears, train.inertias, train.shafts, train.meshes
     return {"gear_mass": [x.mass_kg for x in g], "gear_inertia": [x.inertia_kg_m2 for x in g],

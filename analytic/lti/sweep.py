@@ -27,7 +27,7 @@ from gearmj.analytic.lti.meansquare import batch_size
 from gearmj.analytic.description.params import GearParams
 from gearmj.analytic.excitation.spectra import ErrorSpectrum, PiecewiseLinearSpectrum
 from gearmj.analytic.description.schema import as_train
-from gearmj.analytic.lti.stack import TrainStack, base_columns, train_stack
+from gearmj.analytic.lti.stack import TrainStack, column_stack
 from gearmj.analytic.lti.stacksweep import stack_mean_square
 from gearmj.analytic.lti.system import DOFS
 
@@ -183,13 +183,9 @@ _COLUMNS = {"m1": ("gear_mass", 0), "m2": ("gear_mass", 1), "I1": ("gear_inertia
 def _pair_stack(base: GearParams, param: str, chunk: NDArray, with_forces: bool) -> TrainStack:
     """The stack of the pair's one-mesh train (:func:`~gearmj.analytic.description.schema.
     as_train`) with ``param`` at each value of ``chunk``: the assembly of every train
-    (:func:`~gearmj.analytic.lti.stack.train_stack`), Eq. 11's names, the forces
+    (:func:`~gearmj.analytic.lti.stack.column_stack`), Eq. 11's names, the forces
     ``F_bearing_1``, ``F_bearing_2``, ``F_mesh`` (none for a velocity sweep)."""
-    train = as_train(base)
-    column, element = _COLUMNS[param]
-    values = np.tile(np.asarray(base_columns(train)[column], float), (chunk.size, 1))
-    values[:, element] = chunk
-    st = train_stack(train, {column: values}, size=chunk.size)
+    st = column_stack(as_train(base), *_COLUMNS[param], chunk)
     if with_forces:
         return st
     return dataclasses.replace(st, Dx=st.Dx[:, :0], Dv=st.Dv[:, :0], De=st.De[:, :0],
