@@ -174,7 +174,6 @@ DESCRIPTION_DISPATCH: dict[tuple[str, str], str] = {
     ("gearmj.sim.batchcheck", "plan_production"): "a compiled pair model as the target",
     ("gearmj.sim.batchcheck", "production_check"): "a compiled pair model as the target",
     ("gearmj.cli.model_option", "train"): "a view of the command's one description",
-    ("gearmj.cli.model_option", "source_keys"): "only a file has a name to report",
     ("gearmj.cli.loaded_setup", "loaded_case"): "the pair's printed radii are not the radii "
                                                 "of its teeth (errata #5): no geometry model",
 }

@@ -21,7 +21,7 @@ import math
 from fractions import Fraction
 
 from gearmj.analytic.description.params import GearParams
-from gearmj.analytic.description.schema import Train, as_train
+from gearmj.analytic.description.schema import Gear, Train, as_train
 from gearmj.analytic.errors import InputError
 from gearmj.analytic.excitation.iso1328 import reference_diameter_m
 
@@ -31,8 +31,20 @@ TOLERANCE_KEYS: tuple[tuple[str, str], ...] = (
     ("profile_form_tolerance_m", "f_falphaT"), ("profile_slope_tolerance_m", "f_HalphaT"),
     ("runout_tolerance_m", "F_rT"))
 
-__all__ = ["GearSpec", "TOLERANCE_KEYS", "pair_gears", "shaft_speed_ratios", "train_gear_specs",
-           "gear_specs", "input_body"]
+__all__ = ["GearSpec", "TOLERANCE_KEYS", "own_tolerances", "own_tolerance_map", "pair_gears",
+           "shaft_speed_ratios", "train_gear_specs", "gear_specs", "input_body"]
+
+
+def own_tolerances(gear: Gear) -> tuple[tuple[str, float], ...]:
+    """The tolerances a description's gear gives itself, by symbol [m]
+    (:attr:`GearSpec.tolerances_m`)."""
+    return tuple((sym, float(getattr(gear, key))) for key, sym in TOLERANCE_KEYS
+                 if getattr(gear, key) is not None)
+
+
+def own_tolerance_map(gears: tuple[GearSpec, ...]) -> dict[str, dict[str, float]]:
+    """``{gear: {symbol: tolerance [m]}}`` of the gears that give some tolerances themselves."""
+    return {g.name: dict(g.tolerances_m) for g in gears if g.tolerances_m}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -188,8 +200,7 @@ def train_gear_specs(train: Train, *, input_name: str | None = None) -> tuple[Ge
     return tuple(GearSpec(train.label(g.name), int(g.teeth), float(g.module_m),
                           math.radians(g.pressure_angle_deg), ratio[g.name], mesh_of[g.name],
                           g.iso_class, math.radians(g.helix_angle_deg or 0.0),
-                          tuple((sym, float(getattr(g, key))) for key, sym in TOLERANCE_KEYS
-                                if getattr(g, key) is not None))
+                          own_tolerances(g))
                  for g in train.gears)
 
 

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gearmj.analytic.errors import InputError
-from gearmj.analytic.excitation.gearspeeds import GearSpec
+from gearmj.analytic.excitation.gearspeeds import GearSpec, own_tolerance_map
 from gearmj.analytic.excitation.iso1328 import _check_class, _round_um, tolerances
 
 __all__ = ["Component", "ProductionAssumption", "GearErrorSizes", "LineBlock",
@@ -222,7 +222,7 @@ class ProductionModel:
     def own_tolerances(self) -> dict[str, dict[str, float]]:
         """The tolerances [m] that gears give themselves, by gear and symbol (only gears
         that give some)."""
-        return {g.name: dict(g.tolerances_m) for g in self.gears if g.tolerances_m}
+        return own_tolerance_map(self.gears)
 
     def describe(self) -> str:
         """One-line statement of the model and its assumption."""

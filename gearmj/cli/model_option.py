@@ -55,7 +55,7 @@ class ModelChoice:
     def source_keys(self) -> dict[str, str]:
         """The JSON keys that name the description's file: ``{"train": FILE}`` for a
         train, none for the packaged pair."""
-        return {"train": self.description.source} if isinstance(self.description, Train) else {}
+        return {} if self.train is None else {"train": self.train.source}
 
 
 def source_from(args: argparse.Namespace) -> GearParams | Train:

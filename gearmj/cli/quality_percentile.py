@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 
 from gearmj.analytic.errors import InputError
+from gearmj.analytic.excitation.gearspeeds import own_tolerance_map
 from gearmj.analytic.population.distribution import population
 from gearmj.analytic.quality.percentile import required_class_by_percentile
 
@@ -82,7 +83,7 @@ def quality_by_percentile(args: argparse.Namespace) -> int:
     fixed = {g.name: g.quality_class for g in gears if g.quality_class is not None}
     if fixed:
         out["fixed_gear_classes"] = fixed
-    own = {g.name: dict(g.tolerances_m) for g in gears if g.tolerances_m}
+    own = own_tolerance_map(gears)
     if own:
         out["own_tolerances_m"] = own
     # every output's law at the answer (the tightest class when none meets the limit)
@@ -115,10 +116,11 @@ def _law(args: argparse.Namespace, gears, system, forces, quality_class: int | N
     """The exact law of every output at ``--speed-rpm`` for ``quality_class``, as JSON."""
     model = production_from(args, gears, quality_class)
     st = population(model, system, [args.speed_rpm], outputs=forces)
+    own = model.own_tolerances()
     return {
         "error_model": "production", "assumption": st.assumption,
         "class": quality_class, "gear_classes": model.gear_classes(),
-        **({"own_tolerances_m": model.own_tolerances()} if model.own_tolerances() else {}),
+        **({"own_tolerances_m": own} if own else {}),
         "speed_rpm": args.speed_rpm,
         "mesh_frequency_hz": float(st.mesh_frequency_hz[0]),
         "meshes": {m: {"mesh_frequency_hz": float(st.mesh_frequencies_hz[0, i])}

@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 from gearmj.analytic.description.operating import MeshKeys, drive_of
 from gearmj.analytic.description.schema import Train
 from gearmj.analytic.errors import InputError
-from gearmj.analytic.excitation.gearspeeds import TOLERANCE_KEYS
+from gearmj.analytic.excitation.gearspeeds import own_tolerances
 from gearmj.analytic.excitation.production import GearSpec
 from gearmj.analytic.lptv.geometrymesh import GeometryMesh, geometry_builder
 from gearmj.analytic.lptv.meshstiffness import MeshStiffness, split_choice, stiffness_from_keys
@@ -189,10 +189,8 @@ class DesignCase:
             if ratio is None:
                 raise InputError(f"{self.train.source}: the speed of gear {g.name} is not a "
                                  "ratio of tooth numbers (a gear without teeth upstream)")
-            own = tuple((sym, float(getattr(g, key))) for key, sym in TOLERANCE_KEYS
-                        if getattr(g, key) is not None)   # a gear's own tolerances win
             out.append(GearSpec(g.name, g.teeth, module, alpha, ratio, mesh_of[g.name],
-                                tolerances_m=own))
+                                tolerances_m=own_tolerances(g)))  # a gear's own win
         return tuple(out)
 
 
